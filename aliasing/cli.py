@@ -1,0 +1,83 @@
+"""The ``aliasing`` command (also ``python -m aliasing``)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+from aliasing import __version__
+from aliasing.errors import AliasingError, suggest
+
+__all__ = ["main"]
+
+OUTPUT_SUFFIXES = (".png", ".exr", ".tif", ".tiff")
+
+
+def _render(args) -> int:
+    from aliasing.filters import get_filter
+    from aliasing.raster import INTERPOLATIONS
+    from aliasing.render import render
+    from aliasing.scene import load_scene
+    from aliasing.texture import write_image
+
+    out = Path(args.output)
+    if out.suffix.lower() not in OUTPUT_SUFFIXES:
+        raise AliasingError(f"-o/--output must end in one of {', '.join(OUTPUT_SUFFIXES)}, got {str(out)!r}")
+    if args.filter is not None:
+        get_filter(args.filter)
+    if args.interp is not None and args.interp not in INTERPOLATIONS:
+        raise AliasingError(f"--interp must be one of {', '.join(INTERPOLATIONS)}, got {args.interp!r}{suggest(args.interp, INTERPOLATIONS)}")
+    t0 = time.perf_counter()
+    scene = load_scene(args.scene)
+    if not out.parent.exists():
+        out.parent.mkdir(parents=True, exist_ok=True)
+    t1 = time.perf_counter()
+    frame = render(scene, filter_name=args.filter, interpolation=args.interp)
+    t2 = time.perf_counter()
+    write_image(out, frame.image)
+    t3 = time.perf_counter()
+    cam = scene.camera
+    covered = int(frame.mask.sum())
+    print(
+        f"rendered {args.scene} -> {out}: {cam.width}x{cam.height}, filter {frame.filter}, "
+        f"{covered} of {cam.width * cam.height} pixels covered\n"
+        f"  load {t1 - t0:.3f} s, raster {frame.timings['raster']:.3f} s, "
+        f"shade {frame.timings['shade']:.3f} s, write {t3 - t2:.3f} s",
+        file=sys.stderr,
+    )
+    return 0
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="aliasing", description="Render texture-mapped scenes and measure how texture filters alias and blur.")
+    p.add_argument("--version", action="version", version=f"aliasing {__version__}")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    r = sub.add_parser("render", help="render one scene (TOML) to an image", description="Render one scene file to PNG, EXR or TIFF.")
+    r.add_argument("scene", help="scene file (TOML), e.g. studies/oblique_plane.toml")
+    r.add_argument("-o", "--output", required=True, help="output image: .png (sRGB 8-bit), .exr (linear float), .tif (sRGB 16-bit)")
+    r.add_argument("--filter", help="texture filter (overrides the scene's render.filter)")
+    r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
+    r.set_defaults(func=_render)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = _parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help(sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except AliasingError as e:
+        print(f"aliasing {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"aliasing {args.command}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

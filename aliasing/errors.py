@@ -1,0 +1,55 @@
+"""Exceptions raised at the edges of the toolkit (scene files, CLI, public functions).
+
+Every message names the offending field or argument and says how to fix it, so that a user never
+meets a traceback from deep inside numpy. Inside the pipeline, types are trusted.
+"""
+
+from __future__ import annotations
+
+import difflib
+
+__all__ = [
+    "AliasingError",
+    "SceneError",
+    "TextureError",
+    "FilterError",
+    "GeometryError",
+    "CameraError",
+    "suggest",
+]
+
+
+class AliasingError(Exception):
+    """Base class of every error the toolkit raises on purpose."""
+
+
+class SceneError(AliasingError, ValueError):
+    """A scene file or scene value is malformed (unknown key, wrong type, out of range)."""
+
+
+class CameraError(AliasingError, ValueError):
+    """A camera parameter is out of range."""
+
+
+class GeometryError(AliasingError, ValueError):
+    """A mesh or primitive parameter is malformed (shape, NaN, index out of range)."""
+
+
+class TextureError(AliasingError, ValueError):
+    """A texture cannot be read, written or built as asked."""
+
+
+class FilterError(AliasingError, ValueError):
+    """An unknown filter or filter option, or filter inputs of the wrong shape."""
+
+
+def suggest(name: str, valid) -> str:
+    """Return ``" (did you mean 'x'?)"`` for the closest valid name, or ``""``.
+
+    Examples
+    --------
+    >>> suggest("bilinaer", ["point", "bilinear"])
+    " (did you mean 'bilinear'?)"
+    """
+    close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
+    return f" (did you mean '{close[0]}'?)" if close else ""

@@ -1,0 +1,31 @@
+"""Texture filters, one module each, all with one signature, registered by name.
+
+``sample(texture, uv, jacobian, *, options) -> colours``: uv (N, 2), jacobian (N, 2, 2) in texels
+of the base level per pixel ([[du/dx, du/dy], [dv/dx, dv/dy]]), options a `FilterOptions`;
+returns linear-light colours (N, C) float64.
+"""
+
+from __future__ import annotations
+
+from aliasing.errors import FilterError, suggest
+from aliasing.filters import bilinear, point
+from aliasing.filters.options import FilterOptions
+
+__all__ = ["FILTERS", "get_filter", "FilterOptions", "filter_names"]
+
+FILTERS = {
+    "point": point.sample,
+    "bilinear": bilinear.sample,
+}
+
+
+def filter_names() -> list[str]:
+    return list(FILTERS)
+
+
+def get_filter(name: str):
+    """The ``sample`` function registered as ``name``; an unknown name lists the valid ones."""
+    try:
+        return FILTERS[name]
+    except (KeyError, TypeError):
+        raise FilterError(f"unknown filter {name!r}{suggest(name, FILTERS)}; valid filters: {', '.join(FILTERS)}") from None

@@ -1,0 +1,76 @@
+"""Rasterization: clip, project, cover, interpolate. Produces `Fragments`.
+
+Pipeline per object: world to camera space, clip against the near plane and a guard band (camera
+space, before any division by z), project with x' = h x / z, y' = h y / z, then the compiled kernel
+(`aliasing.raster.kernel`) covers pixel centres with a top-left rule, depth-tests on z' and
+interpolates (u, v) perspective-correctly with the notes' formula, together with the exact Jacobian.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aliasing.camera import Camera
+from aliasing.errors import SceneError
+from aliasing.geometry.mesh import Mesh
+from aliasing.raster.clip import clip_triangles
+from aliasing.raster.fragments import Fragments
+from aliasing.raster.kernel import raster_kernel
+
+__all__ = ["rasterize", "Fragments", "INTERPOLATIONS", "GUARD_BAND_PX"]
+
+INTERPOLATIONS = ("perspective", "affine")
+
+#: Projected coordinates are kept within this many pixels of the image centre by clipping in camera
+#: space; far outside any image, so the cut edges never cover a pixel.
+GUARD_BAND_PX = float(2**24)
+
+
+def rasterize(meshes, camera: Camera, interpolation: str = "perspective") -> Fragments:
+    """Rasterize one mesh or a sequence of meshes (object ids 0, 1, ...) seen by ``camera``.
+
+    Parameters
+    ----------
+    meshes : Mesh or sequence of Mesh
+    camera : Camera
+    interpolation : {"perspective", "affine"}
+        "affine" interpolates (u, v) with the screen-space barycentrics alpha' (the distortion the
+        notes show); depth is always perspective-correct.
+    """
+    if interpolation not in INTERPOLATIONS:
+        raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
+    if isinstance(meshes, Mesh):
+        meshes = [meshes]
+    planes = camera.clip_planes(GUARD_BAND_PX)
+    all_pos, all_uv, all_tri, all_obj = [], [], [], []
+    for obj, mesh in enumerate(meshes):
+        pos, uv = mesh.corners()
+        cam = camera.to_camera(pos.reshape(-1, 3)).reshape(-1, 3, 3)
+        cam, uv, src = clip_triangles(cam, uv, planes)
+        all_pos.append(cam)
+        all_uv.append(uv)
+        all_tri.append(src.astype(np.int32))
+        all_obj.append(np.full(len(src), obj, dtype=np.int32))
+    h, w = camera.height, camera.width
+    depth = np.full((h, w), np.inf)
+    zcam = np.full((h, w), np.inf)
+    tri_out = np.full((h, w), -1, dtype=np.int32)
+    obj_out = np.full((h, w), -1, dtype=np.int32)
+    uv_out = np.zeros((h, w, 2))
+    duv_out = np.zeros((h, w, 2, 2))
+    bary_out = np.zeros((h, w, 3))
+    if all_pos and sum(len(p) for p in all_pos):
+        cam = np.ascontiguousarray(np.concatenate(all_pos))
+        uv = np.ascontiguousarray(np.concatenate(all_uv))
+        screen = camera.project(cam)  # (T, 3, 2)
+        raster_kernel(
+            np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]),
+            np.ascontiguousarray(cam[..., 2]), uv,
+            np.concatenate(all_tri), np.concatenate(all_obj),
+            float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
+            depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
+        )
+    return Fragments(
+        mask=tri_out >= 0, depth=depth, z=zcam, triangle_id=tri_out, object_id=obj_out,
+        uv=uv_out, duv=duv_out, bary=bary_out,
+    )

@@ -1,0 +1,84 @@
+"""Clipping triangles against half-spaces in camera space (near plane, guard band).
+
+Sutherland-Hodgman, one plane at a time. A triangle with one vertex behind the near plane becomes a
+quadrilateral (two triangles), one with two behind becomes a smaller triangle; nothing is ever
+projected through z = 0. Attributes (u, v) are affine on the 3D triangle, so interpolating them
+linearly along a cut 3D edge is exact.
+
+Where two triangles share an edge, both compute the cut point on it from the same two endpoints in
+the same (canonical, lexicographic) order, so the new vertex is bitwise identical in both and the
+rasterizer's shared-edge rule still covers every pixel exactly once.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["clip_triangles"]
+
+
+def _cut(p: np.ndarray, q: np.ndarray, dp: float, dq: float) -> np.ndarray:
+    """Point where the segment p-q crosses the plane, computed from a canonical endpoint order."""
+    if tuple(q) < tuple(p):
+        p, q, dp, dq = q, p, dq, dp
+    t = dp / (dp - dq)
+    out = p + t * (q - p)
+    return out
+
+
+def _clip_polygon(poly: list, plane: np.ndarray) -> list:
+    out = []
+    n = len(poly)
+    for k in range(n):
+        p, q = poly[k], poly[(k + 1) % n]
+        dp = float(plane[:3] @ p[:3] + plane[3])
+        dq = float(plane[:3] @ q[:3] + plane[3])
+        if dp >= 0:
+            out.append(p)
+        if (dp >= 0) != (dq >= 0):
+            out.append(_cut(p, q, dp, dq))
+    return out
+
+
+def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray):
+    """Clip triangles against half-spaces ``planes @ [x, y, z, 1] >= 0``.
+
+    Parameters
+    ----------
+    cam_pos : (M, 3, 3) camera-space vertex positions per triangle
+    uv : (M, 3, 2) texture coordinates per vertex
+    planes : (P, 4) half-space coefficients
+
+    Returns
+    -------
+    cam_pos, uv : the surviving and cut triangles, (K, 3, 3) and (K, 3, 2)
+    source : (K,) index of the input triangle each output triangle came from
+    """
+    m = len(cam_pos)
+    if m == 0:
+        return cam_pos.reshape(0, 3, 3), uv.reshape(0, 3, 2), np.zeros(0, np.int64)
+    d = np.einsum("mvk,pk->mvp", cam_pos, planes[:, :3]) + planes[:, 3]  # (M, 3, P)
+    inside = d >= 0
+    keep = inside.all(axis=(1, 2))
+    gone = (~inside).all(axis=1).any(axis=1)  # all three vertices outside one plane
+    cut = ~keep & ~gone
+    pos_out = [cam_pos[keep]]
+    uv_out = [uv[keep]]
+    src_out = [np.nonzero(keep)[0]]
+    extra_pos, extra_uv, extra_src = [], [], []
+    for i in np.nonzero(cut)[0]:
+        poly = [np.concatenate([cam_pos[i, k], uv[i, k]]) for k in range(3)]
+        for plane in planes:
+            poly = _clip_polygon(poly, plane)
+            if len(poly) < 3:
+                break
+        for k in range(1, len(poly) - 1):
+            tri = np.stack([poly[0], poly[k], poly[k + 1]])
+            extra_pos.append(tri[:, :3])
+            extra_uv.append(tri[:, 3:])
+            extra_src.append(i)
+    if extra_pos:
+        pos_out.append(np.asarray(extra_pos))
+        uv_out.append(np.asarray(extra_uv))
+        src_out.append(np.asarray(extra_src, dtype=np.int64))
+    return np.concatenate(pos_out), np.concatenate(uv_out), np.concatenate(src_out).astype(np.int64)

@@ -1,0 +1,44 @@
+"""The notes' perspective-correct barycentric formula and the exact UV Jacobian.
+
+Both are scalar functions compiled with numba so that the rasterizer kernel calls the very code
+that the tests check against the notes; neither is re-derived anywhere else.
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+__all__ = ["perspective_barycentrics", "projective_derivative"]
+
+
+@njit(cache=True, inline="always")
+def perspective_barycentrics(a0s, a1s, z0, z1, z2):
+    """World-space barycentrics (alpha0, alpha1) from screen-space ones (alpha'0, alpha'1).
+
+    Notes
+    -----
+    With d = z0 z1 + z1 (z2 - z0) alpha'0 + z0 (z2 - z1) alpha'1 (the determinant of the notes'
+    2 x 2 system),
+
+        alpha0 = z1 z2 alpha'0 / d,    alpha1 = z0 z2 alpha'1 / d,    alpha2 = 1 - alpha0 - alpha1,
+
+    where z0, z1, z2 are the camera-space depths of the triangle's vertices. Equivalently
+    alpha_i = (alpha'_i / z_i) / sum_j (alpha'_j / z_j).
+
+    References
+    ----------
+    .. [1] Texture-mapping notes, "Recall: Screen Space Barycentric Weights" (``shared/reference``).
+    """
+    d = z0 * z1 + z1 * (z2 - z0) * a0s + z0 * (z2 - z1) * a1s
+    return z1 * z2 * a0s / d, z0 * z2 * a1s / d
+
+
+@njit(cache=True, inline="always")
+def projective_derivative(value, dnum, dden, den):
+    """Derivative of a quotient q = N / D given q, dN, dD and D: dq = (dN - q dD) / D.
+
+    Under perspective, attribute / z and 1 / z are affine in screen space (N = sum alpha'_i a_i / z_i,
+    D = sum alpha'_i / z_i), so this is the exact derivative of a perspective-correct attribute with
+    respect to a pixel coordinate, not a finite difference.
+    """
+    return (dnum - value * dden) / den

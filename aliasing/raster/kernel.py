@@ -1,0 +1,167 @@
+"""The compiled rasterizer kernel: coverage, z-buffer, interpolation and Jacobian per pixel.
+
+Read top to bottom: per triangle, (1) set up canonical edge functions and the top-left rule,
+(2) for each pixel centre in the bounding box test coverage, (3) compute screen barycentrics alpha',
+(4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv, the
+barycentrics and the exact Jacobian. Rows are split into bands run in parallel; a band owns its
+rows, so there is no race on the z-buffer.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from aliasing.raster.interpolate import perspective_barycentrics, projective_derivative
+
+__all__ = ["raster_kernel", "BAND_ROWS"]
+
+BAND_ROWS = 8
+_EPS = 2.220446049250313e-16
+
+
+@njit(cache=True, inline="always")
+def _less(ax, ay, bx, by):
+    return ax < bx or (ax == bx and ay < by)
+
+
+@njit(cache=True, inline="always")
+def _edge(ax, ay, bx, by, px, py):
+    """Edge function of the directed edge a->b at p, evaluated with the endpoints in canonical
+    (lexicographic) order so that the two triangles sharing an edge get exactly opposite values."""
+    if _less(bx, by, ax, ay):
+        return -((ax - bx) * (py - by) - (ay - by) * (px - bx))
+    return (bx - ax) * (py - ay) - (by - ay) * (px - ax)
+
+
+@njit(cache=True, inline="always")
+def _inside(e, top_left):
+    return e > 0.0 or (e == 0.0 and top_left)
+
+
+@njit(cache=True, inline="always")
+def _is_top_left(ax, ay, bx, by):
+    """Top-left rule in y-down pixel coordinates for edges of a triangle with positive area
+    (interior where the edge function is > 0): a top edge is horizontal and runs to +x, a left
+    edge runs upwards (dy < 0)."""
+    dy = by - ay
+    return dy < 0.0 or (dy == 0.0 and bx > ax)
+
+
+@njit(cache=True, parallel=True)
+def raster_kernel(
+    sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine,
+    depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
+):
+    """Rasterize T triangles given in pixel coordinates into preallocated buffers.
+
+    sx, sy, z : (T, 3) pixel column, pixel row and camera-space depth per vertex
+    uv : (T, 3, 2) texture coordinates per vertex
+    perspective : perspective camera (else orthographic: screen barycentrics are world ones)
+    affine : interpolate uv with the screen barycentrics (the distortion the notes show)
+    Outputs (H, W, ...) : depth z' (inf where empty), camera z, triangle and object ids, uv,
+    d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics.
+    """
+    height, width = depth.shape
+    n_tri = sx.shape[0]
+    n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
+    for band in prange(n_bands):
+        r_lo = band * BAND_ROWS
+        r_hi = min(height, r_lo + BAND_ROWS)
+        for t in range(n_tri):
+            x0, x1, x2 = sx[t, 0], sx[t, 1], sx[t, 2]
+            y0, y1, y2 = sy[t, 0], sy[t, 1], sy[t, 2]
+            # (1) bounding box of pixel centres, clipped to this band
+            ymin = min(y0, min(y1, y2))
+            ymax = max(y0, max(y1, y2))
+            r0 = max(r_lo, int(np.ceil(max(ymin - 0.5, -1.0))))
+            r1 = min(r_hi - 1, int(np.floor(min(ymax - 0.5, height + 1.0))))
+            if r0 > r1:
+                continue
+            xmin = min(x0, min(x1, x2))
+            xmax = max(x0, max(x1, x2))
+            c0 = max(0, int(np.ceil(max(xmin - 0.5, -1.0))))
+            c1 = min(width - 1, int(np.floor(min(xmax - 0.5, width + 1.0))))
+            if c0 > c1:
+                continue
+            area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+            scale = max(1.0, max(max(abs(x0), abs(x1)), max(abs(x2), max(abs(y0), max(abs(y1), abs(y2))))))
+            if abs(area) <= 16.0 * _EPS * scale * scale:
+                continue  # degenerate: repeated or collinear vertices, or a numerical sliver
+            # edges opposite v0, v1, v2, directed so that the interior is positive
+            flip = area < 0.0
+            if flip:
+                area = -area
+                ea = (x2, y2, x1, y1, x0, y0, x2, y2, x1, y1, x0, y0)
+            else:
+                ea = (x1, y1, x2, y2, x2, y2, x0, y0, x0, y0, x1, y1)
+            tl0 = _is_top_left(ea[0], ea[1], ea[2], ea[3])
+            tl1 = _is_top_left(ea[4], ea[5], ea[6], ea[7])
+            tl2 = _is_top_left(ea[8], ea[9], ea[10], ea[11])
+            za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
+            # d(alpha'_i)/dx and /dy are constant over the triangle
+            dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+            day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+            dax1 = (y2 - y0) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+            day1 = (x0 - x2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+            dax2 = -dax0 - dax1
+            day2 = -day0 - day1
+            u0, u1, u2 = uv[t, 0, 0], uv[t, 1, 0], uv[t, 2, 0]
+            v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
+            for r in range(r0, r1 + 1):
+                py = r + 0.5
+                for c in range(c0, c1 + 1):
+                    px = c + 0.5
+                    # (2) coverage with the top-left rule
+                    e0 = _edge(ea[0], ea[1], ea[2], ea[3], px, py)
+                    if not _inside(e0, tl0):
+                        continue
+                    e1 = _edge(ea[4], ea[5], ea[6], ea[7], px, py)
+                    if not _inside(e1, tl1):
+                        continue
+                    e2 = _edge(ea[8], ea[9], ea[10], ea[11], px, py)
+                    if not _inside(e2, tl2):
+                        continue
+                    # (3) screen-space barycentrics alpha'
+                    a0s = e0 / area
+                    a1s = e1 / area
+                    a2s = 1.0 - a0s - a1s
+                    # (4) world-space barycentrics alpha (notes' formula) and depth
+                    if perspective:
+                        a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                    else:
+                        a0, a1 = a0s, a1s
+                    a2 = 1.0 - a0 - a1
+                    zz = a0 * za + a1 * zb + a2 * zc
+                    zd = near + far - far * near / zz
+                    # (5) z-buffer on z'
+                    if not (zd < depth[r, c]) or zd > far:
+                        continue
+                    depth[r, c] = zd
+                    zcam[r, c] = zz
+                    tri_out[r, c] = tri_ids[t]
+                    obj_out[r, c] = obj_ids[t]
+                    bary_out[r, c, 0] = a0
+                    bary_out[r, c, 1] = a1
+                    bary_out[r, c, 2] = a2
+                    # (6) uv and its exact Jacobian
+                    if affine or not perspective:
+                        uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
+                        uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
+                        duv_out[r, c, 0, 0] = dax0 * u0 + dax1 * u1 + dax2 * u2
+                        duv_out[r, c, 0, 1] = day0 * u0 + day1 * u1 + day2 * u2
+                        duv_out[r, c, 1, 0] = dax0 * v0 + dax1 * v1 + dax2 * v2
+                        duv_out[r, c, 1, 1] = day0 * v0 + day1 * v1 + day2 * v2
+                    else:
+                        uu = a0 * u0 + a1 * u1 + a2 * u2
+                        vv = a0 * v0 + a1 * v1 + a2 * v2
+                        uv_out[r, c, 0] = uu
+                        uv_out[r, c, 1] = vv
+                        # D = sum alpha'_i / z_i and its derivatives; N_u = sum alpha'_i u_i / z_i
+                        den = a0s / za + a1s / zb + a2s / zc
+                        ddx = dax0 / za + dax1 / zb + dax2 / zc
+                        ddy = day0 / za + day1 / zb + day2 / zc
+                        duv_out[r, c, 0, 0] = projective_derivative(uu, dax0 * u0 / za + dax1 * u1 / zb + dax2 * u2 / zc, ddx, den)
+                        duv_out[r, c, 0, 1] = projective_derivative(uu, day0 * u0 / za + day1 * u1 / zb + day2 * u2 / zc, ddy, den)
+                        duv_out[r, c, 1, 0] = projective_derivative(vv, dax0 * v0 / za + dax1 * v1 / zb + dax2 * v2 / zc, ddx, den)
+                        duv_out[r, c, 1, 1] = projective_derivative(vv, day0 * v0 / za + day1 * v1 / zb + day2 * v2 / zc, ddy, den)

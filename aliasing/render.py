@@ -1,0 +1,69 @@
+"""Rendering a scene: rasterize, then shade every covered pixel through the chosen filter."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aliasing.filters import get_filter
+from aliasing.raster import Fragments, rasterize
+
+__all__ = ["Frame", "render", "shade"]
+
+
+@dataclass(frozen=True, eq=False)
+class Frame:
+    """A rendered frame: linear-light RGB (H, W, 3) float64, the fragments it came from and the
+    wall time of each stage in seconds."""
+
+    image: np.ndarray
+    fragments: Fragments
+    filter: str
+    timings: dict = field(default_factory=dict)
+
+    @property
+    def mask(self) -> np.ndarray:
+        return self.fragments.mask
+
+
+def _rgb(colours: np.ndarray) -> np.ndarray:
+    """Filter output (N, C) to RGB (N, 3): grey is repeated, alpha is dropped."""
+    c = colours.shape[1]
+    if c >= 3:
+        return colours[:, :3]
+    return np.repeat(colours[:, :1], 3, axis=1)
+
+
+def shade(fragments: Fragments, textures: list, filter_name: str, options, background) -> np.ndarray:
+    """Colour each covered pixel by sampling its object's texture with the named filter.
+
+    ``textures[k]`` is the `Texture` of object k; uncovered pixels get ``background`` (linear RGB).
+    The Jacobian handed to the filter is in texels of the base level per pixel.
+    """
+    sample = get_filter(filter_name)
+    h, w = fragments.shape
+    image = np.empty((h, w, 3))
+    image[...] = np.asarray(background, dtype=np.float64)
+    ids = fragments.object_id
+    for k, tex in enumerate(textures):
+        sel = ids == k if len(textures) > 1 else fragments.mask
+        if not sel.any():
+            continue
+        jac = fragments.texel_jacobian(tex.width, tex.height, sel)
+        image[sel] = _rgb(sample(tex, fragments.uv[sel], jac, options=options))
+    return image
+
+
+def render(scene, *, filter_name: str | None = None, interpolation: str | None = None) -> Frame:
+    """Render a `Scene` with its render settings (``filter_name``/``interpolation`` override them)."""
+    settings = scene.render
+    name = filter_name or settings.filter
+    get_filter(name)  # unknown names fail before any work
+    t0 = time.perf_counter()
+    frags = rasterize([o.mesh for o in scene.objects], scene.camera, interpolation or settings.interpolation)
+    t1 = time.perf_counter()
+    image = shade(frags, [scene.textures[o.texture] for o in scene.objects], name, settings.options, settings.background)
+    t2 = time.perf_counter()
+    return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1})

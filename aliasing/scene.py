@@ -1,0 +1,364 @@
+"""Scene files (TOML): camera, textures, objects and render settings, validated at the edge.
+
+A scene file looks like ``studies/oblique_plane.toml``::
+
+    [camera]
+    position = [0, 0, 0]
+    target = [0, 0, 1]
+    fov_y = 60
+    resolution = [512, 512]
+
+    [textures.checker]
+    kind = "checker"
+    size = 256
+    checks = 8
+
+    [[objects]]
+    type = "checker_plane"
+    texture = "checker"
+    size = 8
+    repeats = 8
+    distance = 4
+    obliquity = 70
+
+    [render]
+    filter = "bilinear"
+    interpolation = "perspective"
+
+Every error names the field (``camera.fov_y``, ``objects[1].distance``) and says how to fix it;
+unknown keys get a did-you-mean.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from aliasing.camera import PROJECTIONS, Camera
+from aliasing.errors import AliasingError, SceneError, suggest
+from aliasing.filters import FILTERS, FilterOptions
+from aliasing.geometry import Mesh, checker_plane, grid
+from aliasing.raster import INTERPOLATIONS
+from aliasing.texture import Texture, checkerboard, read_texture
+from aliasing.texture.colour_space import ENCODINGS
+from aliasing.texture.wrap import WRAP_MODES
+
+__all__ = ["Scene", "SceneObject", "RenderSettings", "load_scene", "parse_scene", "OBJECT_TYPES"]
+
+OBJECT_TYPES = ("checker_plane", "grid", "plane", "mesh")
+
+
+@dataclass(frozen=True)
+class RenderSettings:
+    """How a scene is shaded: filter name and options, uv interpolation, background colour."""
+
+    filter: str = "bilinear"
+    interpolation: str = "perspective"
+    background: tuple = (0.18, 0.18, 0.18)
+    options: FilterOptions = field(default_factory=FilterOptions)
+
+
+@dataclass(frozen=True, eq=False)
+class SceneObject:
+    """One mesh and the name of the texture it carries."""
+
+    mesh: Mesh
+    texture: str
+    description: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True, eq=False)
+class Scene:
+    """A validated scene: camera, named textures, objects and render settings."""
+
+    camera: Camera
+    textures: dict
+    objects: list
+    render: RenderSettings = field(default_factory=RenderSettings)
+    source: str = "<scene>"
+
+    def with_render(self, **changes) -> "Scene":
+        """A copy with some render settings replaced (``filter=``, ``interpolation=`` ...)."""
+        return replace(self, render=replace(self.render, **changes))
+
+
+# -- small checkers that name the field ---------------------------------------------------------
+class _Ctx:
+    def __init__(self, source: str):
+        self.source = source
+
+    def fail(self, where: str, msg: str):
+        raise SceneError(f"{self.source}: {where} {msg}" if where else f"{self.source}: {msg}")
+
+    def keys(self, table, where: str, allowed):
+        if not isinstance(table, dict):
+            self.fail(where, f"must be a table, got {type(table).__name__}")
+        for key in table:
+            if key not in allowed:
+                self.fail(f"{where}.{key}" if where else key, f"is not a known key{suggest(key, allowed)}; valid keys: {', '.join(allowed)}")
+
+    def number(self, table, key, where, default=None, *, lo=None, hi=None, lo_open=False, hi_open=False, integer=False):
+        if key not in table:
+            if default is None:
+                self.fail(f"{where}.{key}", "is required")
+            return default
+        v = table[key]
+        name = f"{where}.{key}"
+        if isinstance(v, bool) or not isinstance(v, (int, float)):
+            self.fail(name, f"must be a {'whole number' if integer else 'number'}, got {v!r}")
+        if integer and (not float(v).is_integer()):
+            self.fail(name, f"must be a whole number, got {v!r}")
+        if not math.isfinite(v):
+            self.fail(name, f"must be finite, got {v!r}")
+        if lo is not None and (v < lo or (lo_open and v == lo)):
+            self.fail(name, f"must be {'>' if lo_open else '>='} {lo}, got {v}")
+        if hi is not None and (v > hi or (hi_open and v == hi)):
+            self.fail(name, f"must be {'<' if hi_open else '<='} {hi}, got {v}")
+        return int(v) if integer else float(v)
+
+    def vector(self, table, key, where, n, default=None):
+        if key not in table:
+            if default is None:
+                self.fail(f"{where}.{key}", f"is required ({n} numbers)")
+            return tuple(default)
+        v = table[key]
+        if not isinstance(v, list) or len(v) != n or any(isinstance(x, bool) or not isinstance(x, (int, float)) for x in v):
+            self.fail(f"{where}.{key}", f"must be a list of {n} numbers, got {v!r}")
+        if not all(math.isfinite(x) for x in v):
+            self.fail(f"{where}.{key}", f"must hold finite numbers, got {v!r}")
+        return tuple(float(x) for x in v)
+
+    def choice(self, table, key, where, choices, default):
+        v = table.get(key, default)
+        if not isinstance(v, str) or v not in choices:
+            self.fail(f"{where}.{key}", f"must be one of {', '.join(choices)}, got {v!r}{suggest(v, choices)}")
+        return v
+
+    def matrix(self, table, key, where, cols, dtype=float):
+        if key not in table:
+            self.fail(f"{where}.{key}", f"is required (a list of [{', '.join(['x'] * cols)}] rows)")
+        v = table[key]
+        ok = isinstance(v, list) and all(
+            isinstance(r, list) and len(r) == cols and all(not isinstance(x, bool) and isinstance(x, (int, float)) for x in r) for r in v
+        )
+        if not ok:
+            self.fail(f"{where}.{key}", f"must be a list of rows of {cols} numbers, got {str(v)[:80]}")
+        a = np.asarray(v, dtype=np.float64).reshape(-1, cols)
+        if not np.all(np.isfinite(a)):
+            self.fail(f"{where}.{key}", "must hold finite numbers (no nan or inf)")
+        if dtype is int:
+            if not np.all(a == np.round(a)):
+                self.fail(f"{where}.{key}", "must hold whole vertex indices")
+            return a.astype(np.int64)
+        return a
+
+
+# -- sections ----------------------------------------------------------------------------------
+_CAMERA_KEYS = ("position", "target", "up", "fov_y", "resolution", "near", "far", "projection", "ortho_height")
+
+
+def _camera(ctx: _Ctx, t: dict) -> Camera:
+    ctx.keys(t, "camera", _CAMERA_KEYS)
+    res = t.get("resolution", [512, 512])
+    if isinstance(res, int) and not isinstance(res, bool):
+        res = [res, res]
+    if not (isinstance(res, list) and len(res) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in res)):
+        ctx.fail("camera.resolution", f"must be [width, height] in whole pixels, got {res!r}")
+    if not all(1 <= x <= 16384 for x in res):
+        ctx.fail("camera.resolution", f"must be between 1 and 16384 pixels per side, got {res}")
+    projection = ctx.choice(t, "projection", "camera", PROJECTIONS, "perspective")
+    try:
+        return Camera(
+            position=ctx.vector(t, "position", "camera", 3, (0.0, 0.0, 0.0)),
+            target=ctx.vector(t, "target", "camera", 3, (0.0, 0.0, 1.0)),
+            up=ctx.vector(t, "up", "camera", 3, (0.0, 1.0, 0.0)),
+            fov_y=ctx.number(t, "fov_y", "camera", 60.0, lo=0, hi=180, lo_open=True, hi_open=True),
+            width=res[0],
+            height=res[1],
+            near=ctx.number(t, "near", "camera", 0.01, lo=0, lo_open=True),
+            far=ctx.number(t, "far", "camera", 1000.0, lo=0, lo_open=True),
+            projection=projection,
+            ortho_height=ctx.number(t, "ortho_height", "camera", 2.0, lo=0, lo_open=True),
+        )
+    except AliasingError as e:
+        ctx.fail("", str(e))
+
+
+_TEX_KEYS = {
+    "checker": ("kind", "size", "checks", "colors", "encoding", "wrap", "border"),
+    "file": ("kind", "path", "encoding", "wrap", "border"),
+}
+
+
+def _int_or_pair(ctx, t, key, where, default):
+    v = t.get(key, default)
+    ok = (isinstance(v, int) and not isinstance(v, bool)) or (
+        isinstance(v, list) and len(v) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in v)
+    )
+    if not ok or min(np.atleast_1d(v)) < 1:
+        ctx.fail(f"{where}.{key}", f"must be a positive whole number or [along u, along v], got {v!r}")
+    return v
+
+
+def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
+    where = f"textures.{name}"
+    if not isinstance(t, dict):
+        ctx.fail(where, f"must be a table, got {type(t).__name__}")
+    kind = ctx.choice(t, "kind", where, tuple(_TEX_KEYS), "checker")
+    ctx.keys(t, where, _TEX_KEYS[kind])
+    wrap = ctx.choice(t, "wrap", where, tuple(WRAP_MODES), "repeat")
+    try:
+        if kind == "checker":
+            size = _int_or_pair(ctx, t, "size", where, 256)
+            if max(np.atleast_1d(size)) > 16384:
+                ctx.fail(f"{where}.size", f"must be at most 16384 texels per side, got {size}")
+            checks = _int_or_pair(ctx, t, "checks", where, 8)
+            colors = ctx.matrix(t, "colors", where, 3) if "colors" in t else ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+            if len(colors) != 2:
+                ctx.fail(f"{where}.colors", f"must be two colours [[r, g, b], [r, g, b]], got {len(colors)}")
+            encoding = ctx.choice(t, "encoding", where, ENCODINGS, "linear")
+            tex = checkerboard(size, checks, colors, encoding=encoding, wrap=wrap)
+        else:
+            if not isinstance(t.get("path"), str):
+                ctx.fail(f"{where}.path", "is required: the image file to read (PNG, EXR, TIFF)")
+            path = Path(t["path"])
+            if not path.is_absolute():
+                path = base / path
+            enc = t.get("encoding")
+            if enc is not None:
+                enc = ctx.choice(t, "encoding", where, ENCODINGS, None)
+            tex = read_texture(path, encoding=enc, wrap=wrap)
+        if "border" in t:
+            border = ctx.vector(t, "border", where, tex.channels)
+            tex = Texture(tex.data, tex.encoding, tex.wrap, border)
+        return tex
+    except SceneError:
+        raise
+    except AliasingError as e:
+        ctx.fail(where, f"is invalid: {e}")
+
+
+_PLACEMENT = ("translate", "rotate")
+_OBJ_KEYS = {
+    "checker_plane": ("type", "texture", "size", "repeats", "distance", "obliquity", "rotation", "subdivisions"),
+    "grid": ("type", "texture", "subdivisions", "width", "height", "uv0", "uv1") + _PLACEMENT,
+    "plane": ("type", "texture", "width", "height", "uv0", "uv1") + _PLACEMENT,
+    "mesh": ("type", "texture", "positions", "uvs", "triangles") + _PLACEMENT,
+}
+
+
+def _rotation_matrix(deg) -> np.ndarray:
+    """R = Rz Ry Rx for rotations in degrees about the world x, y, z axes (x applied first)."""
+    ax, ay, az = (math.radians(d) for d in deg)
+    rx = np.array([[1, 0, 0], [0, math.cos(ax), -math.sin(ax)], [0, math.sin(ax), math.cos(ax)]])
+    ry = np.array([[math.cos(ay), 0, math.sin(ay)], [0, 1, 0], [-math.sin(ay), 0, math.cos(ay)]])
+    rz = np.array([[math.cos(az), -math.sin(az), 0], [math.sin(az), math.cos(az), 0], [0, 0, 1]])
+    return rz @ ry @ rx
+
+
+def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict) -> SceneObject:
+    where = f"objects[{k}]"
+    if not isinstance(t, dict):
+        ctx.fail(where, f"must be a table, got {type(t).__name__}")
+    if "type" not in t:
+        ctx.fail(f"{where}.type", f"is required: one of {', '.join(OBJECT_TYPES)}")
+    kind = ctx.choice(t, "type", where, OBJECT_TYPES, None)
+    ctx.keys(t, where, _OBJ_KEYS[kind])
+    tex = t.get("texture")
+    if tex is None:
+        if len(textures) != 1:
+            ctx.fail(f"{where}.texture", f"is required when the scene has several textures: one of {', '.join(textures)}")
+        tex = next(iter(textures))
+    if tex not in textures:
+        ctx.fail(f"{where}.texture", f"names no texture: {tex!r}{suggest(tex, textures)}; defined: {', '.join(textures)}")
+    try:
+        if kind == "checker_plane":
+            mesh = checker_plane(
+                camera,
+                size=ctx.number(t, "size", where, 1.0, lo=0, lo_open=True),
+                repeats=ctx.number(t, "repeats", where, 1.0, lo=0, lo_open=True),
+                distance=ctx.number(t, "distance", where, 2.0, lo=0, lo_open=True),
+                obliquity=ctx.number(t, "obliquity", where, 0.0, lo=0, hi=90),
+                rotation=ctx.number(t, "rotation", where, 0.0),
+                subdivisions=ctx.number(t, "subdivisions", where, 1, lo=1, hi=2048, integer=True),
+            )
+        else:
+            if kind in ("grid", "plane"):
+                mesh = grid(
+                    ctx.number(t, "subdivisions", where, 1, lo=1, hi=2048, integer=True) if kind == "grid" else 1,
+                    ctx.number(t, "width", where, 1.0, lo=0, lo_open=True),
+                    ctx.number(t, "height", where, 1.0, lo=0, lo_open=True),
+                    ctx.vector(t, "uv0", where, 2, (0.0, 0.0)),
+                    ctx.vector(t, "uv1", where, 2, (1.0, 1.0)),
+                )
+            else:
+                pos = ctx.matrix(t, "positions", where, 3)
+                uv = ctx.matrix(t, "uvs", where, 2)
+                tris = ctx.matrix(t, "triangles", where, 3, dtype=int)
+                mesh = Mesh(pos, uv, tris)
+            rot = _rotation_matrix(ctx.vector(t, "rotate", where, 3, (0.0, 0.0, 0.0)))
+            mesh = mesh.transformed(rot, ctx.vector(t, "translate", where, 3, (0.0, 0.0, 0.0)))
+    except SceneError:
+        raise
+    except AliasingError as e:
+        ctx.fail(where, f"is invalid: {e}")
+    return SceneObject(mesh, tex, dict(t))
+
+
+_RENDER_KEYS = ("filter", "interpolation", "background", "options")
+
+
+def _render(ctx: _Ctx, t: dict) -> RenderSettings:
+    ctx.keys(t, "render", _RENDER_KEYS)
+    opts = t.get("options", {})
+    if not isinstance(opts, dict):
+        ctx.fail("render.options", f"must be a table of filter options, got {type(opts).__name__}")
+    try:
+        options = FilterOptions.from_mapping(opts, where="render.options")
+    except AliasingError as e:
+        ctx.fail("render.options", f"is invalid: {e}")
+    return RenderSettings(
+        filter=ctx.choice(t, "filter", "render", tuple(FILTERS), "bilinear"),
+        interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
+        background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18)),
+        options=options,
+    )
+
+
+def parse_scene(data: dict, *, source: str = "<scene>", base: Path | str = ".") -> Scene:
+    """Validate a scene given as a parsed TOML mapping; relative texture paths resolve from ``base``."""
+    ctx = _Ctx(source)
+    ctx.keys(data, "", ("camera", "texture", "textures", "objects", "render"))
+    camera = _camera(ctx, data.get("camera", {}))
+    if "texture" in data and "textures" in data:
+        ctx.fail("texture", "and [textures.*] cannot both be given; name each texture under [textures.NAME]")
+    tables = {"default": data["texture"]} if "texture" in data else data.get("textures", {"default": {}})
+    if not isinstance(tables, dict) or not tables:
+        ctx.fail("textures", "must hold at least one [textures.NAME] table")
+    textures = {name: _texture(ctx, name, t, Path(base)) for name, t in tables.items()}
+    objs = data.get("objects")
+    if not isinstance(objs, list) or not objs:
+        ctx.fail("objects", "is required: at least one [[objects]] table (e.g. type = \"checker_plane\")")
+    objects = [_object(ctx, k, t, camera, textures) for k, t in enumerate(objs)]
+    render = _render(ctx, data.get("render", {}))
+    return Scene(camera, textures, objects, render, source)
+
+
+def load_scene(path) -> Scene:
+    """Read and validate a scene TOML file."""
+    p = Path(path)
+    if not p.is_file():
+        raise SceneError(f"scene file {str(p)!r} does not exist; give the path of a .toml scene")
+    try:
+        text = p.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise SceneError(f"cannot read scene file {str(p)!r}: {e}") from None
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise SceneError(f"{p}: malformed TOML: {e}; check the quoting and brackets there") from None
+    return parse_scene(data, source=str(p), base=p.parent)

@@ -1,0 +1,106 @@
+"""`Texture`: an image array T[row, col, channel] with its colour encoding and wrap mode."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from aliasing.errors import TextureError, suggest
+from aliasing.texture.colour_space import ENCODINGS, decode
+from aliasing.texture.wrap import WRAP_MODES, wrap_code
+
+__all__ = ["Texture", "MAX_TEXTURE_SIDE"]
+
+#: Largest texture side accepted (a 32768^2 RGBA float32 texture is 16 GiB).
+MAX_TEXTURE_SIDE = 32768
+
+
+@dataclass(frozen=True, eq=False)
+class Texture:
+    """A texture image and how to read it.
+
+    Parameters
+    ----------
+    data : array (H, W) or (H, W, C), C in 1..4
+        Texel values as stored, in the given ``encoding``; integer arrays are scaled from their full
+        range to [0, 1]. Row 0 is v = 0, column 0 is u = 0 (``DESIGN.md``).
+    encoding : {"linear", "srgb"}
+        How ``data`` is encoded. Filters work in linear light: ``linear`` holds the decoded texels
+        (float32), decoded once here through colour-science.
+    wrap : {"repeat", "mirror", "clamp", "border"}
+    border : sequence of C floats
+        Linear-light colour returned outside the texture for ``wrap="border"``.
+
+    Domain and range: ``linear`` is float32, finite; nothing is clipped (HDR values stay).
+    """
+
+    data: np.ndarray
+    encoding: str = "linear"
+    wrap: str = "repeat"
+    border: tuple = (0.0, 0.0, 0.0, 0.0)
+    linear: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        a = np.asarray(self.data)
+        if a.dtype.kind not in "uif" or a.dtype == bool:
+            raise TextureError(f"texture data must be numeric, got dtype {a.dtype}")
+        if a.ndim == 2:
+            a = a[:, :, None]
+        if a.ndim != 3 or not 1 <= a.shape[2] <= 4:
+            raise TextureError(f"texture data must have shape (H, W) or (H, W, C) with C in 1..4, got {a.shape}")
+        h, w, c = a.shape
+        if h < 1 or w < 1:
+            raise TextureError(f"texture must have at least one texel, got {w} x {h}")
+        if max(h, w) > MAX_TEXTURE_SIDE:
+            raise TextureError(f"texture sides must be <= {MAX_TEXTURE_SIDE} texels, got {w} x {h}")
+        if a.dtype.kind in "ui":
+            a = a.astype(np.float64) / np.iinfo(a.dtype).max
+        if not np.all(np.isfinite(a)):
+            raise TextureError("texture data holds NaN or inf texels; every texel must be finite")
+        if self.encoding not in ENCODINGS:
+            raise TextureError(
+                f"texture encoding must be one of {', '.join(ENCODINGS)}, got {self.encoding!r}{suggest(self.encoding, ENCODINGS)}"
+            )
+        if self.wrap not in WRAP_MODES:
+            raise TextureError(
+                f"texture wrap must be one of {', '.join(WRAP_MODES)}, got {self.wrap!r}{suggest(self.wrap, WRAP_MODES)}"
+            )
+        border = np.asarray(self.border, dtype=np.float64).ravel()
+        if border.size == 1:
+            border = np.repeat(border, c)
+        if border.size < c or not np.all(np.isfinite(border)):
+            raise TextureError(f"texture border must be {c} finite numbers (one per channel), got {self.border!r}")
+        object.__setattr__(self, "data", a)
+        object.__setattr__(self, "border", tuple(float(x) for x in border[:c]))
+        lin = decode(a, self.encoding)
+        object.__setattr__(self, "linear", np.ascontiguousarray(lin, dtype=np.float32))
+
+    @property
+    def width(self) -> int:
+        return self.data.shape[1]
+
+    @property
+    def height(self) -> int:
+        return self.data.shape[0]
+
+    @property
+    def channels(self) -> int:
+        return self.data.shape[2]
+
+    @property
+    def wrap_code(self) -> int:
+        return wrap_code(self.wrap)
+
+    @property
+    def border_linear(self) -> np.ndarray:
+        return np.asarray(self.border, dtype=np.float64)
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the linear-light texels the filters read."""
+        return int(self.linear.nbytes)
+
+    def with_wrap(self, wrap: str) -> "Texture":
+        """The same texels with another wrap mode."""
+        return Texture(self.data, self.encoding, wrap, self.border)
