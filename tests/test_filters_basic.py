@@ -1,0 +1,139 @@
+"""point and bilinear: the notes' formula, texel centres, wrap modes, a scipy peer."""
+
+import math
+
+import numpy as np
+import pytest
+import scipy.ndimage as ndi
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aliasing.errors import FilterError
+from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.texture import Texture
+
+EPS = np.finfo(np.float64).eps
+
+
+def _index_texture(w, h, wrap="repeat"):
+    """A texture whose texel (column i, row j) holds (i, j, 100 i + j): lookups reveal indices."""
+    j, i = np.mgrid[0:h, 0:w]
+    return Texture(np.stack([i, j, 100 * i + j], -1).astype(np.float32), wrap=wrap, border=(-1, -1, -1))
+
+
+def _oracle_index(k, n, mode):
+    """Floor-modulo wrap oracle, written independently of the kernel (plain Python ints)."""
+    if mode == "repeat":
+        return k - n * math.floor(k / n)
+    if mode == "mirror":
+        m = k - 2 * n * math.floor(k / (2 * n))
+        return m if m < n else 2 * n - 1 - m
+    if mode == "clamp":
+        return min(max(k, 0), n - 1)
+    return k if 0 <= k < n else None
+
+
+@pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp", "border"])
+@pytest.mark.parametrize("u", [-1e6 + 0.5, -EPS, 0.0, 1 - EPS, 1.0, 0.37, -0.37, 2.9])
+def test_point_wrap_matches_floor_modulo_oracle(mode, u):
+    w, h = 8, 5
+    tex = _index_texture(w, h, mode)
+    for v in (0.3, u):
+        got = get_filter("point")(tex, [[u, v]], None)[0]
+        i = _oracle_index(math.floor(u * w), w, mode)
+        j = _oracle_index(math.floor(v * h), h, mode)
+        if i is None or j is None:
+            np.testing.assert_array_equal(got, [-1, -1, -1])
+        else:
+            np.testing.assert_array_equal(got, [i, j, 100 * i + j])
+
+
+@pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp"])
+@pytest.mark.parametrize("u", [-1e6 + 0.5, -EPS, 0.0, 1 - EPS, 1.0])
+def test_bilinear_wrap_matches_floor_modulo_oracle(mode, u):
+    w, h = 8, 5
+    tex = _index_texture(w, h, mode)
+    rng = np.random.default_rng(3)
+    data = rng.random((h, w, 1))
+    tex = Texture(data, wrap=mode)
+    x = u * w - 0.5
+    i0 = math.floor(x)
+    a = x - i0
+    v = 0.55
+    y = v * h - 0.5
+    j0 = math.floor(y)
+    b = y - j0
+    T = lambda i, j: data[_oracle_index(j, h, mode), _oracle_index(i, w, mode), 0]
+    want = (1 - a) * (1 - b) * T(i0, j0) + a * (1 - b) * T(i0 + 1, j0) + (1 - a) * b * T(i0, j0 + 1) + a * b * T(i0 + 1, j0 + 1)
+    got = get_filter("bilinear")(tex, [[u, v]], None)[0, 0]
+    assert got == pytest.approx(want, abs=1e-6)
+
+
+@pytest.mark.parametrize("size", [(8, 4), (4, 16), (5, 3), (7, 11)])
+def test_bilinear_at_texel_centres_returns_the_texel(size):
+    w, h = size
+    rng = np.random.default_rng(7)
+    tex = Texture(rng.random((h, w, 3)).astype(np.float32))
+    j, i = np.mgrid[0:h, 0:w]
+    uv = np.stack([(i.ravel() + 0.5) / w, (j.ravel() + 0.5) / h], 1)
+    got = get_filter("bilinear")(tex, uv, None)
+    want = tex.linear.reshape(-1, 3).astype(np.float64)
+    if w & (w - 1) == 0 and h & (h - 1) == 0:
+        np.testing.assert_array_equal(got, want)  # (i + 0.5)/W * W - 0.5 is exact for powers of two
+    else:
+        # u = (i + 0.5)/W is rounded by half an ulp, so the fraction a is off by at most
+        # W * ulp(u) ~ 2 eps max(W, H): the neighbour leaks in with that weight.
+        np.testing.assert_allclose(got, want, rtol=0, atol=4 * EPS * max(w, h))
+
+
+def test_bilinear_equals_scipy_map_coordinates_grid_wrap():
+    """scipy's ``mode='grid-wrap'`` is the periodic one (``'wrap'`` is not); its coordinates
+    put texel centres on integers, i.e. x = u W - 0.5 as here."""
+    rng = np.random.default_rng(11)
+    h, w = 37, 53
+    data = rng.random((h, w, 3))
+    tex = Texture(data)
+    uv = rng.uniform(-3, 4, (5000, 2))
+    got = get_filter("bilinear")(tex, uv, None)
+    lin = tex.linear.astype(np.float64)
+    want = np.stack([ndi.map_coordinates(lin[..., c], [uv[:, 1] * h - 0.5, uv[:, 0] * w - 0.5], order=1, mode="grid-wrap") for c in range(3)], 1)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+
+
+@pytest.mark.parametrize("name", list(FILTERS))
+@pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp", "border"])
+def test_constant_texture_stays_constant(name, mode):
+    c = np.float32(0.3)
+    tex = Texture(np.full((6, 10, 3), c), wrap=mode, border=(c, c, c))
+    rng = np.random.default_rng(5)
+    uv = rng.uniform(-50, 50, (2000, 2))
+    jac = rng.normal(0, 10, (2000, 2, 2))
+    out = get_filter(name)(tex, uv, jac, options=FilterOptions())
+    # weights sum to 1 in float64: the result is c to 1 ulp of float64 at c
+    np.testing.assert_allclose(out, float(c), rtol=0, atol=2 * np.spacing(float(c)))
+
+
+@settings(max_examples=200, deadline=None)
+@given(u=st.floats(-1e4, 1e4), v=st.floats(-1e4, 1e4))
+def test_bilinear_result_within_range_of_the_texels_read(u, v):
+    rng = np.random.default_rng(13)
+    data = rng.random((4, 6, 1))
+    out = get_filter("bilinear")(Texture(data), [[u, v]], None)[0, 0]
+    assert data.min() - 1e-7 <= out <= data.max() + 1e-7
+
+
+def test_unknown_filter_lists_the_valid_ones():
+    with pytest.raises(FilterError, match=r"unknown filter 'bilinaer' \(did you mean 'bilinear'\?\); valid filters: point, bilinear"):
+        get_filter("bilinaer")
+
+
+def test_bad_filter_inputs():
+    tex = Texture(np.zeros((2, 2)))
+    with pytest.raises(FilterError, match="uv must have shape"):
+        get_filter("point")(tex, np.zeros((3, 3)), None)
+    with pytest.raises(FilterError, match="jacobian must have shape"):
+        get_filter("point")(tex, np.zeros((3, 2)), np.zeros((3, 2)))
+    with pytest.raises(FilterError, match="NaN"):
+        get_filter("bilinear")(tex, [[np.nan, 0.0]], None)
+    with pytest.raises(FilterError, match="unknown option 'lod_bais'.*did you mean 'lod_bias'"):
+        FilterOptions.from_mapping({"lod_bais": 1})
