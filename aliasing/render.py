@@ -7,8 +7,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import get_filter
+from aliasing.filters import FUSED_SHADERS, FOOTPRINT_FREE, get_filter
 from aliasing.raster import Fragments, rasterize
+from aliasing.raster.fragments import gather_rows, scatter_rows
 
 __all__ = ["Frame", "render", "shade"]
 
@@ -28,14 +29,6 @@ class Frame:
         return self.fragments.mask
 
 
-def _rgb(colours: np.ndarray) -> np.ndarray:
-    """Filter output (N, C) to RGB (N, 3): grey is repeated, alpha is dropped."""
-    c = colours.shape[1]
-    if c >= 3:
-        return colours[:, :3]
-    return np.repeat(colours[:, :1], 3, axis=1)
-
-
 def shade(fragments: Fragments, textures: list, filter_name: str, options, background) -> np.ndarray:
     """Colour each covered pixel by sampling its object's texture with the named filter.
 
@@ -48,11 +41,15 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     image[...] = np.asarray(background, dtype=np.float64)
     ids = fragments.object_id
     for k, tex in enumerate(textures):
-        sel = ids == k if len(textures) > 1 else fragments.mask
-        if not sel.any():
+        idx = fragments.pixel_indices(ids == k if len(textures) > 1 else None)
+        if not len(idx):
             continue
-        jac = fragments.texel_jacobian(tex.width, tex.height, sel)
-        image[sel] = _rgb(sample(tex, fragments.uv[sel], jac, options=options))
+        if filter_name in FUSED_SHADERS:
+            FUSED_SHADERS[filter_name](tex, fragments.uv, idx, image)
+            continue
+        jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
+        colours = sample(tex, gather_rows(fragments.uv, idx), jac, options=options)
+        scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
     return image
 
 
@@ -62,7 +59,8 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     name = filter_name or settings.filter
     get_filter(name)  # unknown names fail before any work
     t0 = time.perf_counter()
-    frags = rasterize([o.mesh for o in scene.objects], scene.camera, interpolation or settings.interpolation)
+    frags = rasterize([o.mesh for o in scene.objects], scene.camera, interpolation or settings.interpolation,
+                      jacobian=name not in FOOTPRINT_FREE, extras=False)
     t1 = time.perf_counter()
     image = shade(frags, [scene.textures[o.texture] for o in scene.objects], name, settings.options, settings.background)
     t2 = time.perf_counter()

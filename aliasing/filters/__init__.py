@@ -11,12 +11,18 @@ from aliasing.errors import FilterError, suggest
 from aliasing.filters import bilinear, point
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["FILTERS", "get_filter", "FilterOptions", "filter_names"]
+__all__ = ["FILTERS", "FOOTPRINT_FREE", "FUSED_SHADERS", "get_filter", "FilterOptions", "filter_names"]
 
 FILTERS = {
     "point": point.sample,
     "bilinear": bilinear.sample,
 }
+
+
+#: Filters that ignore the Jacobian, with their fused shading passes: the renderer computes no
+#: Jacobian for them and shades pixels straight from the uv buffer (`_common.PointFilter`).
+FUSED_SHADERS = {"point": point.shade_pixels, "bilinear": bilinear.shade_pixels}
+FOOTPRINT_FREE = frozenset(FUSED_SHADERS)
 
 
 def filter_names() -> list[str]:

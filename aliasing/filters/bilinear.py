@@ -21,12 +21,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from aliasing.filters._common import check_inputs, texel
+from aliasing.filters._common import PointFilter, texel
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["sample", "bilinear_setup", "bilinear_combine"]
+__all__ = ["sample", "lookup", "bilinear_setup", "bilinear_combine"]
 
 
 @njit(cache=True, inline="always")
@@ -52,13 +52,16 @@ def bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border):
             + a * b * texel(tex, i1, j1, ch, border))
 
 
-@njit(cache=True, parallel=True)
-def _bilinear(tex, uv, mode, border, out):
-    h, w, nc = tex.shape
-    for k in prange(uv.shape[0]):
-        i0, i1, j0, j1, a, b = bilinear_setup(uv[k, 0], uv[k, 1], w, h, mode)
-        for ch in range(nc):
-            out[k, ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
+@njit(cache=True, inline="always")
+def lookup(tex, u, v, mode, border, out):
+    """Bilinear sample at (u, v) into ``out`` (C,)."""
+    i0, i1, j0, j1, a, b = bilinear_setup(u, v, tex.shape[1], tex.shape[0], mode)
+    for ch in range(tex.shape[2]):
+        out[ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
+
+
+_FILTER = PointFilter(lookup)
+shade_pixels = _FILTER.shade_pixels
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -72,7 +75,4 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(t, [[0.5, 0.5]], None).ravel().tolist()   # halfway between the two texel centres
     [0.5]
     """
-    uv, _ = check_inputs(texture, uv, jacobian)
-    out = np.empty((len(uv), texture.channels))
-    _bilinear(texture.linear, uv, texture.wrap_code, texture.border_linear, out)
-    return out
+    return _FILTER.sample(texture, uv, jacobian, options=options)

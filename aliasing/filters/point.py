@@ -15,21 +15,26 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
-from aliasing.filters._common import check_inputs, fetch
+from aliasing.filters._common import PointFilter, texel
+from aliasing.texture.wrap import wrap_index
 
-__all__ = ["sample"]
+__all__ = ["sample", "lookup"]
 
 
-@njit(cache=True, parallel=True)
-def _point(tex, uv, mode, border, out):
-    h, w, nc = tex.shape
-    for k in prange(uv.shape[0]):
-        i = np.int64(math.floor(uv[k, 0] * w))
-        j = np.int64(math.floor(uv[k, 1] * h))
-        for ch in range(nc):
-            out[k, ch] = fetch(tex, i, j, ch, mode, border)
+@njit(cache=True, inline="always")
+def lookup(tex, u, v, mode, border, out):
+    """Point sample at (u, v) into ``out`` (C,)."""
+    h, w = tex.shape[0], tex.shape[1]
+    i = wrap_index(np.int64(math.floor(u * w)), w, mode)
+    j = wrap_index(np.int64(math.floor(v * h)), h, mode)
+    for ch in range(tex.shape[2]):
+        out[ch] = texel(tex, i, j, ch, border)
+
+
+_FILTER = PointFilter(lookup)
+shade_pixels = _FILTER.shade_pixels
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -41,7 +46,4 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(checkerboard(4, 2), [[0.1, 0.1], [0.6, 0.1]], None).ravel().tolist()
     [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
     """
-    uv, _ = check_inputs(texture, uv, jacobian)
-    out = np.empty((len(uv), texture.channels))
-    _point(texture.linear, uv, texture.wrap_code, texture.border_linear, out)
-    return out
+    return _FILTER.sample(texture, uv, jacobian, options=options)

@@ -26,7 +26,7 @@ INTERPOLATIONS = ("perspective", "affine")
 GUARD_BAND_PX = float(2**24)
 
 
-def rasterize(meshes, camera: Camera, interpolation: str = "perspective") -> Fragments:
+def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jacobian: bool = True, extras: bool = True) -> Fragments:
     """Rasterize one mesh or a sequence of meshes (object ids 0, 1, ...) seen by ``camera``.
 
     Parameters
@@ -36,6 +36,10 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective") -> Fra
     interpolation : {"perspective", "affine"}
         "affine" interpolates (u, v) with the screen-space barycentrics alpha' (the distortion the
         notes show); depth is always perspective-correct.
+    jacobian : bool
+        Compute ``Fragments.duv`` (else it is None): filters that ignore the footprint skip it.
+    extras : bool
+        Compute ``Fragments.z`` and ``Fragments.bary`` (else None).
     """
     if interpolation not in INTERPOLATIONS:
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
@@ -53,12 +57,12 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective") -> Fra
         all_obj.append(np.full(len(src), obj, dtype=np.int32))
     h, w = camera.height, camera.width
     depth = np.full((h, w), np.inf)
-    zcam = np.full((h, w), np.inf)
     tri_out = np.full((h, w), -1, dtype=np.int32)
     obj_out = np.full((h, w), -1, dtype=np.int32)
     uv_out = np.zeros((h, w, 2))
-    duv_out = np.zeros((h, w, 2, 2))
-    bary_out = np.zeros((h, w, 3))
+    duv_out = np.zeros((h, w, 2, 2) if jacobian else (1, 1, 2, 2))
+    zcam = np.full((h, w) if extras else (1, 1), np.inf)
+    bary_out = np.zeros((h, w, 3) if extras else (1, 1, 3))
     if all_pos and sum(len(p) for p in all_pos):
         cam = np.ascontiguousarray(np.concatenate(all_pos))
         uv = np.ascontiguousarray(np.concatenate(all_uv))
@@ -68,9 +72,9 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective") -> Fra
             np.ascontiguousarray(cam[..., 2]), uv,
             np.concatenate(all_tri), np.concatenate(all_obj),
             float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
-            depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
+            jacobian, extras, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
         )
     return Fragments(
-        mask=tri_out >= 0, depth=depth, z=zcam, triangle_id=tri_out, object_id=obj_out,
-        uv=uv_out, duv=duv_out, bary=bary_out,
+        mask=tri_out >= 0, depth=depth, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
+        uv=uv_out, duv=duv_out if jacobian else None, bary=bary_out if extras else None,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit, prange
 
 __all__ = ["Fragments"]
 
@@ -17,13 +18,16 @@ class Fragments:
     ----------
     mask : bool (H, W)          pixel centre covered by some triangle
     depth : (H, W)              z' = n + f - f n / z of the nearest fragment, inf where empty
-    z : (H, W)                  camera-space depth z of that fragment, inf where empty
+    z : (H, W)                  camera-space depth z of that fragment, inf where empty (None when
+                                rasterized with ``extras=False``)
     triangle_id : int32 (H, W)  index of the source triangle within its object, -1 where empty
     object_id : int32 (H, W)    index of the object in the scene, -1 where empty
     uv : (H, W, 2)              texture coordinates (u, v) at the pixel centre, 0 where empty
     duv : (H, W, 2, 2)          exact d(u, v)/d(x, y) in uv units per pixel, x = column, y = row:
-                                [[du/dx, du/dy], [dv/dx, dv/dy]]; 0 where empty
-    bary : (H, W, 3)            perspective-correct barycentrics alpha of the fragment
+                                [[du/dx, du/dy], [dv/dx, dv/dy]]; 0 where empty (None when
+                                rasterized with ``jacobian=False``)
+    bary : (H, W, 3)            perspective-correct barycentrics alpha of the fragment within the
+                                rasterized triangle (a near-plane cut makes sub-triangles)
     """
 
     mask: np.ndarray
@@ -42,8 +46,48 @@ class Fragments:
     def texel_jacobian(self, width: int, height: int, where=None) -> np.ndarray:
         """Jacobian J in texels per pixel for a W x H texture, (N, 2, 2) for the pixels ``where``
         (default: the covered ones): row 0 scaled by W, row 1 by H."""
+        if self.duv is None:
+            raise ValueError("these fragments were rasterized with jacobian=False; rasterize again with jacobian=True")
         sel = self.mask if where is None else where
-        j = self.duv[sel].copy()
-        j[:, 0, :] *= width
-        j[:, 1, :] *= height
-        return j
+        return gather_jacobian(self.duv, np.flatnonzero(sel), float(width), float(height))
+
+    def pixel_indices(self, where=None) -> np.ndarray:
+        """Flat indices (row-major) of the pixels ``where`` (default: the covered ones)."""
+        return np.flatnonzero(self.mask if where is None else where)
+
+
+@njit(cache=True, parallel=True)
+def gather_jacobian(duv, idx, width, height):
+    """J (N, 2, 2) in texels per pixel for flat pixel indices ``idx``: du rows times W, dv rows times H."""
+    flat = duv.reshape(-1, 2, 2)
+    out = np.empty((idx.shape[0], 2, 2))
+    for k in prange(idx.shape[0]):
+        p = idx[k]
+        out[k, 0, 0] = flat[p, 0, 0] * width
+        out[k, 0, 1] = flat[p, 0, 1] * width
+        out[k, 1, 0] = flat[p, 1, 0] * height
+        out[k, 1, 1] = flat[p, 1, 1] * height
+    return out
+
+
+@njit(cache=True, parallel=True)
+def gather_rows(values, idx):
+    """values.reshape(-1, C)[idx] for flat pixel indices, in parallel (numpy's boolean gather is
+    single-threaded and was measured at 18 ms for a 1024^2 uv buffer)."""
+    flat = values.reshape(-1, values.shape[-1])
+    out = np.empty((idx.shape[0], flat.shape[1]))
+    for k in prange(idx.shape[0]):
+        for c in range(flat.shape[1]):
+            out[k, c] = flat[idx[k], c]
+    return out
+
+
+@njit(cache=True, parallel=True)
+def scatter_rows(image, idx, values):
+    """image.reshape(-1, C)[idx] = values, in parallel; grey (C = 1) values fill every channel."""
+    flat = image.reshape(-1, image.shape[-1])
+    nc = flat.shape[1]
+    vc = values.shape[1]
+    for k in prange(idx.shape[0]):
+        for c in range(nc):
+            flat[idx[k], c] = values[k, c if c < vc else 0]

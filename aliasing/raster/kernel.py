@@ -50,7 +50,7 @@ def _is_top_left(ax, ay, bx, by):
 
 @njit(cache=True, parallel=True)
 def raster_kernel(
-    sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine,
+    sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
     depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
 ):
     """Rasterize T triangles given in pixel coordinates into preallocated buffers.
@@ -59,6 +59,7 @@ def raster_kernel(
     uv : (T, 3, 2) texture coordinates per vertex
     perspective : perspective camera (else orthographic: screen barycentrics are world ones)
     affine : interpolate uv with the screen barycentrics (the distortion the notes show)
+    want_duv, want_extra : write ``duv_out`` / ``zcam`` and ``bary_out`` (else they may be dummies)
     Outputs (H, W, ...) : depth z' (inf where empty), camera z, triangle and object ids, uv,
     d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics.
     """
@@ -110,7 +111,21 @@ def raster_kernel(
             v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
             for r in range(r0, r1 + 1):
                 py = r + 0.5
-                for c in range(c0, c1 + 1):
+                # the row's span from the three edges' crossings, widened: the exact test decides
+                lo = xmin - 0.5
+                hi = xmax + 0.5
+                for k in range(3):
+                    ax, ay, bx, by = ea[4 * k], ea[4 * k + 1], ea[4 * k + 2], ea[4 * k + 3]
+                    slope = ay - by  # dE/dpx
+                    if slope != 0.0:
+                        cross = ax + (bx - ax) * (py - ay) / (by - ay)
+                        if slope > 0.0:
+                            lo = max(lo, cross)
+                        else:
+                            hi = min(hi, cross)
+                cs = max(c0, int(np.floor(max(lo, -2.0) - 0.5)) - 2)
+                ce = min(c1, int(np.ceil(min(hi, width + 2.0) - 0.5)) + 2)
+                for c in range(cs, ce + 1):
                     px = c + 0.5
                     # (2) coverage with the top-left rule
                     e0 = _edge(ea[0], ea[1], ea[2], ea[3], px, py)
@@ -138,16 +153,19 @@ def raster_kernel(
                     if not (zd < depth[r, c]) or zd > far:
                         continue
                     depth[r, c] = zd
-                    zcam[r, c] = zz
                     tri_out[r, c] = tri_ids[t]
                     obj_out[r, c] = obj_ids[t]
-                    bary_out[r, c, 0] = a0
-                    bary_out[r, c, 1] = a1
-                    bary_out[r, c, 2] = a2
+                    if want_extra:
+                        zcam[r, c] = zz
+                        bary_out[r, c, 0] = a0
+                        bary_out[r, c, 1] = a1
+                        bary_out[r, c, 2] = a2
                     # (6) uv and its exact Jacobian
                     if affine or not perspective:
                         uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
                         uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
+                        if not want_duv:
+                            continue
                         duv_out[r, c, 0, 0] = dax0 * u0 + dax1 * u1 + dax2 * u2
                         duv_out[r, c, 0, 1] = day0 * u0 + day1 * u1 + day2 * u2
                         duv_out[r, c, 1, 0] = dax0 * v0 + dax1 * v1 + dax2 * v2
@@ -157,6 +175,8 @@ def raster_kernel(
                         vv = a0 * v0 + a1 * v1 + a2 * v2
                         uv_out[r, c, 0] = uu
                         uv_out[r, c, 1] = vv
+                        if not want_duv:
+                            continue
                         # D = sum alpha'_i / z_i and its derivatives; N_u = sum alpha'_i u_i / z_i
                         den = a0s / za + a1s / zb + a2s / zc
                         ddx = dax0 / za + dax1 / zb + dax2 / zc

@@ -33,7 +33,11 @@ def wrap_index(i, n, mode):
     -(1 + a), then (n - 1) - mirror((i mod 2n) - n)); clamp: min(max(i, 0), n - 1); border: i when
     0 <= i < n, else -1.
     """
+    if 0 <= i < n:
+        return i  # in range: every mode leaves it alone (the common case, no division)
     if mode == REPEAT:
+        if n & (n - 1) == 0:
+            return i & (n - 1)  # power of two: two's-complement AND is the floor modulo
         return i % n  # numba follows Python: the floor modulo, non-negative for n > 0
     if mode == MIRROR:
         k = i % (2 * n)

@@ -1,0 +1,87 @@
+"""Spine benchmark: a 1024^2 frame of the example oblique plane (point, bilinear) against OpenGL on
+Mesa llvmpipe, and random bilinear lookups against scipy.ndimage.map_coordinates.
+
+Run: ``python benchmarks/bench_spine.py`` (needs the ``bench`` extra and Mesa's EGL). Each line
+prints this project's time, the peer's time measured in the same run, and the ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+import scipy.ndimage as ndi
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _peers import GLRenderer, best_of  # noqa: E402
+
+from aliasing.camera import Camera  # noqa: E402
+from aliasing.filters import get_filter  # noqa: E402
+from aliasing.render import render  # noqa: E402
+from aliasing.scene import load_scene  # noqa: E402
+from aliasing.texture import checkerboard  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def frames(size: int, repeats: int):
+    scene = load_scene(ROOT / "studies" / "oblique_plane.toml")
+    cam = dataclasses.replace(scene.camera, width=size, height=size)
+    from aliasing.scene import parse_scene  # reload objects for the new camera
+    import tomllib
+
+    data = tomllib.loads((ROOT / "studies" / "oblique_plane.toml").read_text())
+    data["camera"]["resolution"] = [size, size]
+    scene = parse_scene(data, base=ROOT / "studies")
+    cam = scene.camera
+    gl = GLRenderer(size, size)
+    print(f"frame {size}x{size}, example oblique plane; peer: OpenGL 3.3 on {gl.renderer}")
+    print(f"  {'filter':10s} {'aliasing':>10s} {'llvmpipe':>10s} {'ratio':>7s}   agreement")
+    for name in ("point", "bilinear"):
+        ours = best_of(lambda: render(scene, filter_name=name), repeats)
+        tex = scene.textures[scene.objects[0].texture]
+        gl.setup(cam, [o.mesh for o in scene.objects], tex, name)
+        theirs = best_of(lambda: gl.frame(readback=True), repeats)
+        img_gl = gl.frame()
+        frame = render(scene, filter_name=name)
+        m = frame.mask
+        within = np.mean(np.abs(img_gl[m] - frame.image[m]).max(axis=1) <= 1 / 255)
+        print(f"  {name:10s} {ours * 1e3:8.1f}ms {theirs * 1e3:8.1f}ms {ours / theirs:6.2f}x   {within:.4f} of covered pixels within 1/255")
+        r = frame.timings
+        print(f"  {'':10s} stages: raster {r['raster'] * 1e3:.1f} ms, shade {r['shade'] * 1e3:.1f} ms")
+
+
+def lookups(n: int, size: int, repeats: int):
+    rng = np.random.default_rng(0)
+    tex = checkerboard(size, 16)
+    uv = rng.random((n, 2))
+    sample = get_filter("bilinear")
+    lin = tex.linear
+    rows, cols = uv[:, 1] * size - 0.5, uv[:, 0] * size - 0.5
+
+    def peer():
+        for c in range(lin.shape[2]):
+            ndi.map_coordinates(lin[..., c], [rows, cols], order=1, mode="grid-wrap")
+
+    ours = best_of(lambda: sample(tex, uv, None), repeats)
+    theirs = best_of(peer, repeats)
+    print(f"random bilinear lookups, {size}^2 RGB float32 texture, {n} lookups; peer: scipy.ndimage.map_coordinates(order=1, mode='grid-wrap')")
+    print(f"  aliasing {n / ours / 1e6:8.2f} M lookups/s   scipy {n / theirs / 1e6:8.2f} M lookups/s   speed-up {theirs / ours:.2f}x")
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--size", type=int, default=1024)
+    ap.add_argument("--repeats", type=int, default=7)
+    args = ap.parse_args()
+    print(f"cores: {os.cpu_count()}")
+    frames(args.size, args.repeats)
+    lookups(1 << 20, 1024, args.repeats)
+
+
+if __name__ == "__main__":
+    main()
