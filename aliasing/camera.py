@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
+from numba import njit
 
 from aliasing.errors import CameraError
 
@@ -28,10 +29,12 @@ PROJECTIONS = ("perspective", "orthographic")
 MAX_RESOLUTION = 16384
 
 
-def depth_from_z(z, near: float, far: float):
+@njit(cache=True)
+def depth_from_z(z, near, far):
     """Depth-buffer value z' = n + f - f n / z of the notes, for camera-space depth z > 0.
 
     z' equals n at z = n and f at z = f and grows monotonically with z, so smaller is nearer.
+    Compiled, so the rasterizer kernel calls this very function; works on scalars and arrays.
 
     References
     ----------

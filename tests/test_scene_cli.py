@@ -171,3 +171,33 @@ def test_inline_mesh_errors(tmp_path):
 def test_parse_scene_requires_objects():
     with pytest.raises(SceneError, match="objects is required"):
         parse_scene({"camera": {}})
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
+@pytest.mark.parametrize("filter_name", ["point", "bilinear"])
+def test_constant_texture_renders_constant(tmp_path, wrap, filter_name):
+    """An oblique plane with a constant texture is that constant in every covered pixel, to one
+    float64 ulp (the bilinear weights sum to 1), whatever the wrap mode (border colour equal)."""
+    c = 0.375
+    write_image(tmp_path / "c.exr", np.full((8, 12, 3), c))
+    text = f"""
+[camera]
+resolution = [64, 48]
+[textures.t]
+kind = "file"
+path = "c.exr"
+wrap = "{wrap}"
+border = [{c}, {c}, {c}]
+[[objects]]
+type = "checker_plane"
+size = 30
+repeats = 7.3
+distance = 3
+obliquity = 80
+rotation = 17
+[render]
+filter = "{filter_name}"
+"""
+    frame = render(_load(tmp_path, text))
+    assert frame.mask.sum() > 500
+    np.testing.assert_allclose(frame.image[frame.mask], c, rtol=0, atol=np.spacing(c))

@@ -12,6 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from aliasing.camera import depth_from_z
 from aliasing.raster.interpolate import perspective_barycentrics, projective_derivative
 
 __all__ = ["raster_kernel", "BAND_ROWS"]
@@ -148,7 +149,7 @@ def raster_kernel(
                         a0, a1 = a0s, a1s
                     a2 = 1.0 - a0 - a1
                     zz = a0 * za + a1 * zb + a2 * zc
-                    zd = near + far - far * near / zz
+                    zd = depth_from_z(zz, near, far)
                     # (5) z-buffer on z'
                     if not (zd < depth[r, c]) or zd > far:
                         continue
