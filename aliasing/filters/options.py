@@ -30,6 +30,8 @@ class FilterOptions:
         How the footprint's scale rho is taken from the Jacobian.
     derivatives : {"exact", "quad"}
         The analytic Jacobian, or 2 x 2 quad finite differences as GPUs compute them.
+    linear_light : bool
+        Pyramids average linear light (True, correct) or the encoded values (False, the ablation).
 
     Filters that ignore the footprint (point, bilinear) accept and ignore these.
     """
@@ -40,6 +42,7 @@ class FilterOptions:
     max_aniso: float = 16.0
     lod_rule: str = "gl"
     derivatives: str = "exact"
+    linear_light: bool = True
 
     def __post_init__(self):
         for name in ("lod_bias", "min_lod", "max_lod", "max_aniso"):
@@ -51,6 +54,8 @@ class FilterOptions:
             raise FilterError(f"filter option min_lod ({self.min_lod}) must be <= max_lod ({self.max_lod})")
         if not self.max_aniso >= 1.0:
             raise FilterError(f"filter option max_aniso must be >= 1, got {self.max_aniso}")
+        if not isinstance(self.linear_light, bool):
+            raise FilterError(f"filter option linear_light must be true or false, got {self.linear_light!r}")
         if self.lod_rule not in LOD_RULES:
             raise FilterError(f"filter option lod_rule must be one of {', '.join(LOD_RULES)}, got {self.lod_rule!r}{suggest(self.lod_rule, LOD_RULES)}")
         if self.derivatives not in DERIVATIVE_SOURCES:

@@ -40,6 +40,7 @@ class Texture:
     wrap: str = "repeat"
     border: tuple = (0.0, 0.0, 0.0, 0.0)
     linear: np.ndarray = field(init=False, repr=False)
+    _pyramids: dict = field(init=False, repr=False, default_factory=dict)
 
     def __post_init__(self):
         a = np.asarray(self.data)
@@ -100,6 +101,24 @@ class Texture:
     def nbytes(self) -> int:
         """Bytes of the linear-light texels the filters read."""
         return int(self.linear.nbytes)
+
+    def mip(self, linear_light: bool = True):
+        """This texture's `MipPyramid` (levels built lazily, kept with the texture)."""
+        from aliasing.texture.pyramid import MipPyramid
+
+        key = ("mip", bool(linear_light))
+        if key not in self._pyramids:
+            self._pyramids[key] = MipPyramid(self, linear_light)
+        return self._pyramids[key]
+
+    def rip(self, linear_light: bool = True):
+        """This texture's `RipPyramid` (levels built lazily, kept with the texture)."""
+        from aliasing.texture.pyramid import RipPyramid
+
+        key = ("rip", bool(linear_light))
+        if key not in self._pyramids:
+            self._pyramids[key] = RipPyramid(self, linear_light)
+        return self._pyramids[key]
 
     def with_wrap(self, wrap: str) -> "Texture":
         """The same texels with another wrap mode."""

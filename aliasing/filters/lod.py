@@ -1,0 +1,79 @@
+"""Level of detail from the footprint: the scale rho of the Jacobian and lambda = log2 rho.
+
+Notes
+-----
+With J = [[du/dx, du/dy], [dv/dx, dv/dy]] in texels per pixel:
+
+- ``gl``: rho = max(|J e_x|, |J e_y|) = max(sqrt(du/dx^2 + dv/dx^2), sqrt(du/dy^2 + dv/dy^2))
+  (OpenGL 4.6 section 8.14.1, equation 8.9, the "max-axis" scale);
+- ``major``: rho = the largest singular value of J, the exact major semi-axis of the footprint's
+  ellipse (the pixel's unit circle mapped by J);
+- ``vulkan``: Vulkan 1.3 section 16.5.6: rho_max = max(|J e_x|, |J e_y|), rho_min the other,
+  eta = min(rho_max / rho_min, max_aniso) and lambda = log2(rho_max / eta); isotropic filters use
+  max_aniso = 1, where it equals ``gl``.
+
+Then lambda' = clamp(log2 rho + bias, min_lod, max_lod). A zero footprint (rho = 0) gives
+lambda = -inf before clamping, i.e. the base level, never NaN. lambda <= 0 is magnification.
+
+References
+----------
+.. [1] OpenGL 4.6 core specification, sections 8.14.1 (scale factor and LOD) and 8.14.3 (mipmapping).
+.. [2] Vulkan 1.3 specification, section 16.5.6 "Scale Factor Operation, LOD Operation and Image
+   Level(s) Selection".
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from aliasing.filters.options import LOD_RULES
+
+__all__ = ["lod", "rho_of", "lambda_of", "LOD_RULE_CODES"]
+
+LOD_RULE_CODES = {name: k for k, name in enumerate(LOD_RULES)}
+GL, MAJOR, VULKAN = LOD_RULE_CODES["gl"], LOD_RULE_CODES["major"], LOD_RULE_CODES["vulkan"]
+
+
+@njit(cache=True, inline="always")
+def rho_of(j00, j01, j10, j11, rule, max_aniso):
+    """The footprint scale rho of J by ``rule`` (see the module notes)."""
+    rx = math.sqrt(j00 * j00 + j10 * j10)
+    ry = math.sqrt(j01 * j01 + j11 * j11)
+    if rule == MAJOR:
+        a = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11
+        det = j00 * j11 - j01 * j10
+        disc = math.sqrt(max(a * a - 4.0 * det * det, 0.0))
+        return math.sqrt(0.5 * (a + disc))
+    hi = max(rx, ry)
+    if rule == VULKAN:
+        lo = min(rx, ry)
+        eta = max_aniso if lo * max_aniso <= hi else (hi / lo if lo > 0.0 else 1.0)
+        return hi / max(eta, 1.0)
+    return hi
+
+
+@njit(cache=True, inline="always")
+def lambda_of(rho, bias, min_lod, max_lod):
+    """lambda' = clamp(log2 rho + bias, min_lod, max_lod); rho = 0 gives min_lod."""
+    lam = math.log2(rho) + bias if rho > 0.0 else -math.inf
+    return min(max(lam, min_lod), max_lod)
+
+
+@njit(cache=True, parallel=True)
+def _lod(jac, rule, max_aniso, bias, min_lod, max_lod, out):
+    for k in prange(jac.shape[0]):
+        rho = rho_of(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
+        out[k] = lambda_of(rho, bias, min_lod, max_lod)
+
+
+def lod(jacobian: np.ndarray, options, *, isotropic: bool = True) -> np.ndarray:
+    """lambda per pixel (N,) for Jacobians (N, 2, 2) in texels per pixel, by ``options.lod_rule``
+    with bias and min/max clamps applied (not yet the pyramid's coarsest level)."""
+    out = np.empty(len(jacobian))
+    max_aniso = 1.0 if isotropic else options.max_aniso
+    _lod(np.ascontiguousarray(jacobian, dtype=np.float64), LOD_RULE_CODES[options.lod_rule], max_aniso,
+         options.lod_bias, options.min_lod, options.max_lod, out)
+    return out

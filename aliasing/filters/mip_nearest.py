@@ -1,0 +1,26 @@
+"""MIP filtering with the nearest level (GL ``LINEAR_MIPMAP_NEAREST``).
+
+Notes
+-----
+lambda as for `trilinear` (rho = max(|J e_x|, |J e_y|) by default, bias and clamps applied); the
+level d = 0 if lambda <= 1/2, else ceil(lambda + 1/2) - 1, clamped to q = L - 1, is sampled
+bilinearly. Cheaper than trilinear, with visible bands where d jumps.
+
+References
+----------
+.. [1] OpenGL 4.6 core specification, section 8.14.3, equation 8.15.
+.. [2] L. Williams, "Pyramidal Parametrics", SIGGRAPH 1983.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aliasing.filters._mip import sample_mip
+
+__all__ = ["sample"]
+
+
+def sample(texture, uv, jacobian, *, options=None) -> np.ndarray:
+    """Nearest-level MIP lookups at uv (N, 2) with Jacobians (N, 2, 2); returns (N, C) float64."""
+    return sample_mip(texture, uv, jacobian, options, nearest=True)[0]

@@ -1,0 +1,37 @@
+"""Trilinear MIP filtering (GL ``LINEAR_MIPMAP_LINEAR``; Williams 1983).
+
+Notes
+-----
+rho = max(|J e_x|, |J e_y|) (or the ``lod_rule`` chosen), lambda = clamp(log2 rho + bias,
+min_lod, max_lod), then clamped to the coarsest level q = L - 1. For lambda <= 0 (magnification)
+the base level is sampled bilinearly; otherwise levels d1 = floor(lambda) and d2 = d1 + 1 (clamped
+to q) are each sampled bilinearly and blended with weight frac(lambda): the notes' "Using MIP Maps".
+
+References
+----------
+.. [1] L. Williams, "Pyramidal Parametrics", SIGGRAPH 1983.
+.. [2] OpenGL 4.6 core specification, section 8.14.3, equations 8.16-8.17.
+.. [3] Texture-mapping notes, "Using MIP Maps" (``shared/reference``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from aliasing.filters._mip import sample_mip
+
+__all__ = ["sample"]
+
+
+def sample(texture, uv, jacobian, *, options=None) -> np.ndarray:
+    """Trilinear lookups at uv (N, 2) with Jacobians (N, 2, 2) in texels per pixel; (N, C) float64.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from aliasing.texture import checkerboard
+    >>> far = np.array([[[64.0, 0.0], [0.0, 64.0]]])     # 64 texels per pixel: the 4 x 4 level
+    >>> sample(checkerboard(256, 8), [[0.3, 0.6]], far).round(6).ravel().tolist()
+    [0.5, 0.5, 0.5]
+    """
+    return sample_mip(texture, uv, jacobian, options, nearest=False)[0]
