@@ -40,13 +40,17 @@ GL, MAJOR, VULKAN = LOD_RULE_CODES["gl"], LOD_RULE_CODES["major"], LOD_RULE_CODE
 @njit(cache=True, inline="always")
 def rho_of(j00, j01, j10, j11, rule, max_aniso):
     """The footprint scale rho of J by ``rule`` (see the module notes)."""
-    rx = math.sqrt(j00 * j00 + j10 * j10)
-    ry = math.sqrt(j01 * j01 + j11 * j11)
+    rx = math.hypot(j00, j10)  # hypot: no underflow to 0 for tiny footprints, no overflow
+    ry = math.hypot(j01, j11)
     if rule == MAJOR:
-        a = j00 * j00 + j01 * j01 + j10 * j10 + j11 * j11
-        det = j00 * j11 - j01 * j10
+        s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
+        if s == 0.0:
+            return 0.0
+        a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
+        a = a00 * a00 + a01 * a01 + a10 * a10 + a11 * a11
+        det = a00 * a11 - a01 * a10
         disc = math.sqrt(max(a * a - 4.0 * det * det, 0.0))
-        return math.sqrt(0.5 * (a + disc))
+        return s * math.sqrt(0.5 * (a + disc))
     hi = max(rx, ry)
     if rule == VULKAN:
         lo = min(rx, ry)

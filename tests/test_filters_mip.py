@@ -1,0 +1,136 @@
+"""mip_nearest and trilinear: level selection, clamps, LOD bounds, grazing planes."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aliasing.camera import Camera
+from aliasing.filters import FilterOptions, get_filter
+from aliasing.filters.lod import lod
+from aliasing.geometry import checker_plane
+from aliasing.raster import rasterize
+from aliasing.texture import Texture, checkerboard
+
+
+def _iso(scale, n=1):
+    return np.tile(np.eye(2) * scale, (n, 1, 1))
+
+
+def test_zero_derivatives_give_the_base_level_and_no_nan():
+    tex = checkerboard(64, 8)
+    uv = np.array([[0.01, 0.01], [0.2, 0.01]])
+    for name in ("mip_nearest", "trilinear"):
+        out = get_filter(name)(tex, uv, np.zeros((2, 2, 2)))
+        np.testing.assert_array_equal(out, get_filter("bilinear")(tex, uv, None))
+    assert np.all(lod(np.zeros((3, 2, 2)), FilterOptions()) == 0.0)
+
+
+@pytest.mark.parametrize("k", range(0, 7))
+def test_isotropic_scale_two_to_the_k_selects_level_k(k):
+    """J = 2^k I gives lambda = k; with a texture whose box levels are known analytically (a
+    256^2 checker of 8 checks keeps 0/1 checks down to level 5 and is 0.5 from level 6 on),
+    trilinear equals bilinear in level k exactly."""
+    tex = checkerboard(256, 8)
+    pyr = tex.mip()
+    uv = np.random.default_rng(k).random((200, 2))
+    lam = lod(_iso(2.0**k, 200), FilterOptions())
+    np.testing.assert_allclose(lam, k, atol=1e-12)
+    got = get_filter("trilinear")(tex, uv, _iso(2.0**k, 200))
+    lv = Texture(pyr.level(k))
+    np.testing.assert_allclose(got, get_filter("bilinear")(lv, uv, None), atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "opts, scale, want",
+    [
+        (dict(lod_bias=1.0), 4.0, 3.0),
+        (dict(lod_bias=-1.5), 4.0, 0.5),
+        (dict(min_lod=3.0), 2.0, 3.0),
+        (dict(max_lod=1.25), 64.0, 1.25),
+        (dict(lod_bias=2.0, max_lod=3.0), 4.0, 3.0),
+    ],
+)
+def test_bias_and_clamps(opts, scale, want):
+    assert lod(_iso(scale), FilterOptions(**opts))[0] == pytest.approx(want)
+
+
+def test_lambda_is_clamped_to_the_coarsest_level():
+    tex = checkerboard(16, 4)
+    out = get_filter("trilinear")(tex, [[0.3, 0.3]], _iso(1e9))
+    np.testing.assert_allclose(out, 0.5, atol=1e-7)
+
+
+@settings(max_examples=500, deadline=None)
+@given(j=st.lists(st.floats(-1e3, 1e3), min_size=4, max_size=4))
+def test_gl_lambda_within_vk_gl_cts_bounds(j):
+    """VK-GL-CTS tcuTexLookupVerifier: per axis max(|du|, |dv|) <= scale <= |du| + |dv|, so
+    lambda lies in [log2 max_axis max(|du|,|dv|), log2 max_axis (|du| + |dv|)]."""
+    jac = np.array(j).reshape(1, 2, 2)
+    lo = max(max(abs(jac[0, 0, 0]), abs(jac[0, 1, 0])), max(abs(jac[0, 0, 1]), abs(jac[0, 1, 1])))
+    hi = max(abs(jac[0, 0, 0]) + abs(jac[0, 1, 0]), abs(jac[0, 0, 1]) + abs(jac[0, 1, 1]))
+    lam = lod(jac, FilterOptions(min_lod=-1e9))[0]
+    if lo == 0:  # lo is the largest |entry|: J = 0, the base level (min_lod)
+        assert lam == -1e9
+        return
+    assert math.log2(lo) - 1e-12 <= lam <= math.log2(hi) + 1e-12
+
+
+@settings(max_examples=300, deadline=None)
+@given(j=st.lists(st.floats(-100, 100), min_size=4, max_size=4), u=st.floats(-10, 10), v=st.floats(-10, 10))
+def test_mip_results_within_the_texel_range(j, u, v):
+    rng = np.random.default_rng(17)
+    data = rng.random((16, 8, 1))
+    tex = Texture(data)
+    for name in ("mip_nearest", "trilinear"):
+        out = get_filter(name)(tex, [[u, v]], np.array(j).reshape(1, 2, 2))[0, 0]
+        assert data.min() - 1e-7 <= out <= data.max() + 1e-7
+
+
+@pytest.mark.parametrize("obliquity", [89.0, 89.9, 89.99])
+def test_grazing_planes_give_finite_clamped_lod_and_the_checker_mean(obliquity):
+    cam = Camera(width=64, height=64, fov_y=60)
+    mesh = checker_plane(cam, size=200.0, repeats=100.0, distance=2.0, obliquity=obliquity)
+    f = rasterize(mesh, cam)
+    tex = checkerboard(64, 8)
+    jac = f.texel_jacobian(64, 64)
+    lam = lod(jac, FilterOptions())
+    assert np.all(np.isfinite(lam))
+    out = get_filter("trilinear")(tex, f.uv[f.mask], jac)
+    q = tex.mip().n_levels - 1
+    beyond = lam >= q  # footprint exceeds the whole texture: the coarsest level, the checker mean
+    if beyond.any():
+        np.testing.assert_allclose(out[beyond], 0.5, atol=1e-3)
+    assert np.all(np.isfinite(out))
+
+
+def test_trilinear_removes_the_moire_of_bilinear_on_the_example_scene():
+    """Far rows of the example plane: bilinear keeps full-contrast noise (aliasing), trilinear
+    tends to the checker mean 0.5 (blur, no aliasing)."""
+    cam = Camera(width=128, height=128, fov_y=60)
+    mesh = checker_plane(cam, size=40.0, repeats=20.0, distance=4.0, obliquity=75.0)
+    f = rasterize(mesh, cam)
+    tex = checkerboard(512, 8)
+    jac = f.texel_jacobian(512, 512)
+    far = f.mask.copy()
+    rows = np.nonzero(f.mask.any(axis=1))[0]
+    far[rows[10]:] = False  # the ten rows nearest the horizon
+    sel = far[f.mask]
+    tri = get_filter("trilinear")(tex, f.uv[f.mask], jac)[sel, 0]
+    bil = get_filter("bilinear")(tex, f.uv[f.mask], jac)[sel, 0]
+    assert np.std(bil) > 0.3 and np.std(tri) < 0.1
+    assert abs(tri.mean() - 0.5) < 0.05
+
+
+@settings(max_examples=300, deadline=None)
+@given(j=st.lists(st.floats(-1e6, 1e6), min_size=4, max_size=4))
+def test_major_axis_rule_is_the_largest_singular_value(j):
+    jac = np.array(j).reshape(1, 2, 2)
+    want = np.linalg.svd(jac[0], compute_uv=False)[0]
+    rho = 2.0 ** lod(jac, FilterOptions(lod_rule="major", min_lod=-2000))[0]
+    if want == 0:
+        assert rho == 2.0**-2000
+    else:
+        assert rho == pytest.approx(want, rel=1e-9)
