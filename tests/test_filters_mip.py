@@ -134,3 +134,10 @@ def test_major_axis_rule_is_the_largest_singular_value(j):
         assert rho == 2.0**-2000
     else:
         assert rho == pytest.approx(want, rel=1e-9)
+
+
+def test_quad_derivatives_are_refused_until_implemented():
+    from aliasing.errors import FilterError
+
+    with pytest.raises(FilterError, match="derivatives='quad' is not available yet.*use derivatives='exact'"):
+        get_filter("trilinear")(checkerboard(8, 2), [[0.5, 0.5]], _iso(1.0), options=FilterOptions(derivatives="quad"))
