@@ -1,3 +1,5 @@
+import os
+
 import numpy as np
 import pytest
 import colour
@@ -41,6 +43,9 @@ def test_image_round_trip_through_openimageio(tmp_path, ext, encoding, tol):
         np.testing.assert_allclose(arr, colour.models.eotf_inverse_sRGB(lin), atol=tol + 1e-6)
         np.testing.assert_allclose(read_texture(p).linear, colour.models.eotf_sRGB(arr), rtol=1e-5)
     assert not list(tmp_path.glob(".img*"))  # no temporary file left behind
+    umask = os.umask(0)
+    os.umask(umask)
+    assert p.stat().st_mode & 0o777 == 0o666 & ~umask  # ordinary permissions, not mkstemp's 0600
 
 
 def test_bad_texture_files(tmp_path):

@@ -99,6 +99,9 @@ def write_image(path, linear: np.ndarray) -> Path:
         out.close()
         if not ok:
             raise TextureError(f"writing {str(p)!r} failed: {err}")
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
         os.replace(tmp, p)
     finally:
         if os.path.exists(tmp):
