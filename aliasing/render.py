@@ -9,7 +9,9 @@ import numpy as np
 
 from aliasing.filters import FUSED_SHADERS, FOOTPRINT_FREE, get_filter
 from aliasing.raster import Fragments, rasterize
+from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import gather_rows, scatter_rows
+from aliasing.raster.projective import object_offsets, projective_maps
 
 __all__ = ["Frame", "render", "shade"]
 
@@ -29,11 +31,13 @@ class Frame:
         return self.fragments.mask
 
 
-def shade(fragments: Fragments, textures: list, filter_name: str, options, background) -> np.ndarray:
+def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None) -> np.ndarray:
     """Colour each covered pixel by sampling its object's texture with the named filter.
 
     ``textures[k]`` is the `Texture` of object k; uncovered pixels get ``background`` (linear RGB).
-    The Jacobian handed to the filter is in texels of the base level per pixel.
+    The Jacobian handed to the filter is in texels of the base level per pixel: the exact one, or
+    with ``options.derivatives == "quad"`` GPU-style 2 x 2 quad differences (which need the
+    ``meshes`` and ``camera`` to evaluate helper pixels).
     """
     sample = get_filter(filter_name)
     h, w = fragments.shape
@@ -47,7 +51,14 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         if filter_name in FUSED_SHADERS:
             FUSED_SHADERS[filter_name](tex, fragments.uv, idx, image)
             continue
-        jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
+        if options.derivatives == "quad":
+            if meshes is None or camera is None:
+                raise ValueError("derivatives='quad' needs the meshes and camera: pass meshes= and camera= to shade()")
+            maps = projective_maps(meshes, camera)
+            gtri = np.where(fragments.mask, object_offsets(meshes)[np.maximum(ids, 0)] + fragments.triangle_id, 0)
+            jac = quad_jacobian(maps, gtri, idx, tex.width, tex.height)
+        else:
+            jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
         colours = sample(tex, gather_rows(fragments.uv, idx), jac, options=options)
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
     return image
@@ -59,9 +70,11 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     name = filter_name or settings.filter
     get_filter(name)  # unknown names fail before any work
     t0 = time.perf_counter()
-    frags = rasterize([o.mesh for o in scene.objects], scene.camera, interpolation or settings.interpolation,
+    meshes = [o.mesh for o in scene.objects]
+    frags = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
                       jacobian=name not in FOOTPRINT_FREE, extras=False)
     t1 = time.perf_counter()
-    image = shade(frags, [scene.textures[o.texture] for o in scene.objects], name, settings.options, settings.background)
+    image = shade(frags, [scene.textures[o.texture] for o in scene.objects], name, settings.options, settings.background,
+                  meshes=meshes, camera=scene.camera)
     t2 = time.perf_counter()
     return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1})

@@ -136,8 +136,27 @@ def test_major_axis_rule_is_the_largest_singular_value(j):
         assert rho == pytest.approx(want, rel=1e-9)
 
 
-def test_quad_derivatives_are_refused_until_implemented():
-    from aliasing.errors import FilterError
+@pytest.mark.parametrize("obliquity", [0.0, 60.0])
+def test_quad_derivatives_are_differences_of_the_exact_map(obliquity):
+    """Coarse quad derivatives equal the exact Jacobian where uv is affine (a fronto-parallel
+    plane) and differ from it by the second-order term under perspective: |dJ| <= |J'| (1 px)."""
+    from aliasing.raster.derivatives import quad_jacobian
+    from aliasing.raster.projective import projective_maps
 
-    with pytest.raises(FilterError, match="derivatives='quad' is not available yet.*use derivatives='exact'"):
-        get_filter("trilinear")(checkerboard(8, 2), [[0.5, 0.5]], _iso(1.0), options=FilterOptions(derivatives="quad"))
+    cam = Camera(width=32, height=32, fov_y=60)
+    mesh = checker_plane(cam, size=2.0, repeats=2.0, distance=2.0, obliquity=obliquity)
+    f = rasterize(mesh, cam)
+    idx = np.flatnonzero(f.mask)
+    quad = quad_jacobian(projective_maps([mesh], cam), f.triangle_id, idx, 64, 64)
+    exact = f.texel_jacobian(64, 64)
+    if obliquity == 0:
+        np.testing.assert_allclose(quad, exact, atol=1e-9)
+    else:
+        rel = np.abs(quad - exact).max() / np.abs(exact).max()
+        assert 1e-4 < rel < 0.2
+    # all four pixels of a quad share the derivative (coarse)
+    r, c = np.divmod(idx, 32)
+    key = (r // 2) * 16 + c // 2
+    for q in np.unique(key)[:50]:
+        sel = key == q
+        np.testing.assert_allclose(quad[sel], np.broadcast_to(quad[sel][0], quad[sel].shape), rtol=1e-9)  # (both triangles of the plane: same map up to rounding)

@@ -7,7 +7,6 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.errors import FilterError
 from aliasing.filters._common import check_inputs
 from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
 from aliasing.filters.lod import lod
@@ -75,11 +74,6 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool):
     Only the levels the frame touches (up to the coarsest lambda asks for) are built.
     """
     options = options or FilterOptions()
-    if options.derivatives != "exact":
-        raise FilterError(
-            f"filter option derivatives={options.derivatives!r} is not available yet (the quad finite differences need "
-            "helper pixels beyond triangle edges); use derivatives='exact'"
-        )
     uv, jac = check_inputs(texture, uv, jacobian)
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1

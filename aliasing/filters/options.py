@@ -29,7 +29,8 @@ class FilterOptions:
     lod_rule : {"gl", "major", "vulkan"}
         How the footprint's scale rho is taken from the Jacobian.
     derivatives : {"exact", "quad"}
-        The analytic Jacobian, or 2 x 2 quad finite differences as GPUs compute them.
+        The analytic Jacobian, or 2 x 2 quad finite differences as GPUs compute them. Honoured by
+        the renderer, which computes the Jacobian; ``sample`` filters the Jacobian it is given.
     linear_light : bool
         Pyramids average linear light (True, correct) or the encoded values (False, the ablation).
 
