@@ -8,7 +8,7 @@ returns linear-light colours (N, C) float64.
 from __future__ import annotations
 
 from aliasing.errors import FilterError, suggest
-from aliasing.filters import bilinear, mip_nearest, point, trilinear
+from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, trilinear
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["FILTERS", "FOOTPRINT_FREE", "FUSED_SHADERS", "get_filter", "FilterOptions", "filter_names"]
@@ -18,6 +18,9 @@ FILTERS = {
     "bilinear": bilinear.sample,
     "mip_nearest": mip_nearest.sample,
     "trilinear": trilinear.sample,
+    "rip": rip.sample,
+    "aniso": aniso.sample,
+    "ewa": ewa.sample,
 }
 
 

@@ -12,7 +12,7 @@ from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
 from aliasing.filters.lod import lod
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "level_view"]
+__all__ = ["sample_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level"]
 
 
 @njit(cache=True, inline="always")
@@ -24,7 +24,7 @@ def level_view(buf, off, widths, heights, nc, k):
 
 
 @njit(cache=True, inline="always")
-def _bilinear_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
+def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
     lv = level_view(buf, off, widths, heights, nc, k)
     i0, i1, j0, j1, a, b = bilinear_setup(u, v, widths[k], heights[k], mode)
     for ch in range(nc):
@@ -60,16 +60,18 @@ def _mip_kernel(buf, off, widths, heights, uv, lam, mode, border, nearest, out):
         for ch in range(nc):
             out[k, ch] = 0.0
         if nearest:
-            _bilinear_level(buf, off, widths, heights, nc, nearest_level(lam[k], q), uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
+            bilinear_in_level(buf, off, widths, heights, nc, nearest_level(lam[k], q), uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
         else:
             d1, d2, f = linear_levels(lam[k], q)
-            _bilinear_level(buf, off, widths, heights, nc, d1, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0 - f)
+            bilinear_in_level(buf, off, widths, heights, nc, d1, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0 - f)
             if f > 0.0:
-                _bilinear_level(buf, off, widths, heights, nc, d2, uv[k, 0], uv[k, 1], mode, border, out[k], f)
+                bilinear_in_level(buf, off, widths, heights, nc, d2, uv[k, 0], uv[k, 1], mode, border, out[k], f)
 
 
-def sample_mip(texture, uv, jacobian, options, *, nearest: bool):
+def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=None):
     """Shared body of `mip_nearest.sample` and `trilinear.sample`; returns (colours, lambda).
+
+    ``diagnostics``, if a dict, receives ``lod`` (lambda, clamped) and ``texels`` (texels read).
 
     Only the levels the frame touches (up to the coarsest lambda asks for) are built.
     """
@@ -82,4 +84,7 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool):
     buf, off, widths, heights = pyr.packed(top)
     out = np.empty((len(uv), texture.channels))
     _mip_kernel(buf, off, widths, heights, uv, lam, texture.wrap_code, texture.border_linear, nearest, out)
+    if diagnostics is not None:
+        two = (lam > 0) & (lam < q) & (lam != np.floor(lam)) & (not nearest)
+        diagnostics.update(lod=lam, texels=np.where(two, 8, 4))
     return out, lam

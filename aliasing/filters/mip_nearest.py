@@ -21,6 +21,6 @@ from aliasing.filters._mip import sample_mip
 __all__ = ["sample"]
 
 
-def sample(texture, uv, jacobian, *, options=None) -> np.ndarray:
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
     """Nearest-level MIP lookups at uv (N, 2) with Jacobians (N, 2, 2); returns (N, C) float64."""
-    return sample_mip(texture, uv, jacobian, options, nearest=True)[0]
+    return sample_mip(texture, uv, jacobian, options, nearest=True, diagnostics=diagnostics)[0]

@@ -23,7 +23,7 @@ from aliasing.filters._mip import sample_mip
 __all__ = ["sample"]
 
 
-def sample(texture, uv, jacobian, *, options=None) -> np.ndarray:
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
     """Trilinear lookups at uv (N, 2) with Jacobians (N, 2, 2) in texels per pixel; (N, C) float64.
 
     Examples
@@ -34,4 +34,4 @@ def sample(texture, uv, jacobian, *, options=None) -> np.ndarray:
     >>> sample(checkerboard(256, 8), [[0.3, 0.6]], far).round(6).ravel().tolist()
     [0.5, 0.5, 0.5]
     """
-    return sample_mip(texture, uv, jacobian, options, nearest=False)[0]
+    return sample_mip(texture, uv, jacobian, options, nearest=False, diagnostics=diagnostics)[0]

@@ -197,6 +197,19 @@ class RipPyramid(_Pyramid):
             raise IndexError(f"RIP level ({i}, {j}) outside (0..{self.n_levels_u - 1}, 0..{self.n_levels_v - 1})")
         return self._to_linear((i, j), self._get((i, j)))
 
+    def packed(self, max_i: int, max_j: int):
+        """Levels (i, j), i <= max_i, j <= max_j, packed for compiled kernels: (buffer, offsets,
+        widths, heights) indexed by i * (max_j + 1) + j."""
+        max_i = int(min(max(max_i, 0), self.n_levels_u - 1))
+        max_j = int(min(max(max_j, 0), self.n_levels_v - 1))
+        levels = [self.level(i, j) for i in range(max_i + 1) for j in range(max_j + 1)]
+        sizes = np.array([lv.size for lv in levels], dtype=np.int64)
+        off = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+        buf = np.concatenate([lv.ravel() for lv in levels])
+        widths = np.array([lv.shape[1] for lv in levels], dtype=np.int64)
+        heights = np.array([lv.shape[0] for lv in levels], dtype=np.int64)
+        return buf, off, widths, heights
+
     def finite_storage_ratio(self) -> float:
         """sum_i sum_j w_i h_j / (W H) for this texture's finite level counts."""
         w, h = self.texture.width, self.texture.height

@@ -1,0 +1,159 @@
+"""Elliptical weighted average (Heckbert 1989) with a Gaussian weight, as in pbrt-v4.
+
+Notes
+-----
+The footprint's two axes are the Jacobian's columns in (s, t) = (u, v) units, dst0 = J e_x,
+dst1 = J e_y; the longer is the major axis. If minor * max_aniso < major the minor axis is scaled up
+to major / max_aniso (bounding the work); a minor axis of length 0 falls back to bilinear at the
+base level. The level is lambda = max(0, (L - 1) + log2(minor) + bias) (clamped), and the filter
+blends EWA at floor(lambda) and floor(lambda) + 1. Within a level of w x h texels, with the
+footprint in texel units, the implicit ellipse A s^2 + B s t + C t^2 < 1 uses
+
+    A = dst0_t^2 + dst1_t^2 + 1,   B = -2 (dst0_s dst0_t + dst1_s dst1_t),   C = dst0_s^2 + dst1_s^2 + 1,
+
+divided by F = A C - B^2 / 4 (the "+1" adds a unit reconstruction radius so that the ellipse never
+falls between texel centres). Each texel centre inside gets weight exp(-alpha r^2) - exp(-alpha)
+with alpha = 2 (pbrt's MIPFilterLUT, evaluated here exactly), and the result is the weighted mean.
+
+References
+----------
+.. [1] P. S. Heckbert, "Fundamentals of Texture Mapping and Image Warping", MS thesis, UC Berkeley,
+   1989, section 3.5.8.
+.. [2] pbrt-v4, ``src/pbrt/util/mipmap.cpp``, ``MIPMap::Filter`` and ``MIPMap::EWA``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from aliasing.filters._common import check_inputs, texel
+from aliasing.filters._mip import bilinear_in_level, level_view
+from aliasing.filters.options import FilterOptions
+from aliasing.texture.wrap import wrap_index
+
+__all__ = ["sample", "ALPHA"]
+
+ALPHA = 2.0
+
+
+@njit(cache=True, inline="always")
+def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight):
+    """EWA in one level, added to acc with ``weight``; returns the number of texels read."""
+    w = widths[lev]
+    h = heights[lev]
+    tex = level_view(buf, off, widths, heights, nc, lev)
+    ss = s * w - 0.5
+    tt = t * h - 0.5
+    a0s, a0t, a1s, a1t = d0s * w, d0t * h, d1s * w, d1t * h
+    A = a0t * a0t + a1t * a1t + 1.0
+    B = -2.0 * (a0s * a0t + a1s * a1t)
+    C = a0s * a0s + a1s * a1s + 1.0
+    inv_f = 1.0 / (A * C - B * B * 0.25)
+    A *= inv_f
+    B *= inv_f
+    C *= inv_f
+    det = -B * B + 4.0 * A * C
+    inv_det = 1.0 / det
+    u_sqrt = math.sqrt(max(det * C, 0.0))
+    v_sqrt = math.sqrt(max(A * det, 0.0))
+    s0 = np.int64(math.ceil(ss - 2.0 * inv_det * u_sqrt))
+    s1 = np.int64(math.floor(ss + 2.0 * inv_det * u_sqrt))
+    t0 = np.int64(math.ceil(tt - 2.0 * inv_det * v_sqrt))
+    t1 = np.int64(math.floor(tt + 2.0 * inv_det * v_sqrt))
+    floor_w = math.exp(-ALPHA)
+    tmp = np.zeros(4)
+    sum_w = 0.0
+    count = 0
+    for it in range(t0, t1 + 1):
+        dt = it - tt
+        jj = wrap_index(it, h, mode)
+        for i_s in range(s0, s1 + 1):
+            ds = i_s - ss
+            r2 = A * ds * ds + B * ds * dt + C * dt * dt
+            if r2 < 1.0:
+                wgt = math.exp(-ALPHA * r2) - floor_w
+                ii = wrap_index(i_s, w, mode)
+                for ch in range(nc):
+                    tmp[ch] += wgt * texel(tex, ii, jj, ch, border)
+                sum_w += wgt
+                count += 1
+    if sum_w > 0.0:
+        for ch in range(nc):
+            acc[ch] += weight * tmp[ch] / sum_w
+    else:  # cannot happen with the unit radius; keep the result defined
+        bilinear_in_level(buf, off, widths, heights, nc, lev, s, t, mode, border, acc, weight)
+        count = 4
+    return count
+
+
+@njit(cache=True, parallel=True)
+def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out, ratio_out, texels_out):
+    nc = out.shape[1]
+    q = widths.shape[0] - 1
+    for k in prange(uv.shape[0]):
+        for ch in range(nc):
+            out[k, ch] = 0.0
+        d0s, d0t = jac[k, 0, 0] / w0, jac[k, 1, 0] / h0
+        d1s, d1t = jac[k, 0, 1] / w0, jac[k, 1, 1] / h0
+        l0 = math.hypot(d0s, d0t)
+        l1 = math.hypot(d1s, d1t)
+        if l0 < l1:
+            d0s, d0t, d1s, d1t = d1s, d1t, d0s, d0t
+            l0, l1 = l1, l0
+        ratio_out[k] = l0 / l1 if l1 > 0.0 else (math.inf if l0 > 0.0 else 1.0)
+        if l1 * max_aniso < l0 and l1 > 0.0:
+            scale = l0 / (l1 * max_aniso)
+            d1s *= scale
+            d1t *= scale
+            l1 *= scale
+        if l1 == 0.0:
+            lam_out[k] = 0.0
+            bilinear_in_level(buf, off, widths, heights, nc, 0, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
+            texels_out[k] = 4
+            continue
+        lam = (n_levels - 1) + math.log2(l1) + bias
+        lam = min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
+        lam_out[k] = lam
+        il = np.int64(math.floor(lam))
+        f = lam - il
+        i0 = min(il, q)
+        i1 = min(il + 1, q)
+        texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], 1.0 - f)
+        if f > 0.0:
+            texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], f)
+
+
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
+    """EWA lookups at uv (N, 2) with Jacobians (N, 2, 2) in texels per pixel; (N, C) float64.
+
+    ``diagnostics``, if a dict, receives ``lod``, ``anisotropy`` (major / minor, before the clamp)
+    and ``texels`` (texels read) per pixel.
+    """
+    options = options or FilterOptions()
+    if texture.channels > 4:
+        raise ValueError("ewa supports at most 4 channels")
+    uv, jac = check_inputs(texture, uv, jacobian)
+    pyr = texture.mip(options.linear_light)
+    L = pyr.n_levels
+    # the coarsest level any pixel can ask for: from the largest (clamped) minor axis
+    minor = np.minimum(np.hypot(jac[:, 0, 0] / texture.width, jac[:, 1, 0] / texture.height),
+                       np.hypot(jac[:, 0, 1] / texture.width, jac[:, 1, 1] / texture.height))
+    major = np.maximum(np.hypot(jac[:, 0, 0] / texture.width, jac[:, 1, 0] / texture.height),
+                       np.hypot(jac[:, 0, 1] / texture.width, jac[:, 1, 1] / texture.height))
+    minor = np.maximum(minor, major / options.max_aniso)
+    with np.errstate(divide="ignore"):
+        lam_max = (L - 1) + np.log2(minor.max()) + options.lod_bias if len(minor) and minor.max() > 0 else 0.0
+    top = int(min(L - 1, max(0, math.floor(min(lam_max, options.max_lod))) + 1))
+    buf, off, widths, heights = pyr.packed(top)
+    out = np.empty((len(uv), texture.channels))
+    lam = np.empty(len(uv))
+    ratio = np.empty(len(uv))
+    texels = np.empty(len(uv), dtype=np.int64)
+    _ewa_kernel(buf, off, widths, heights, L, uv, jac, float(texture.width), float(texture.height), options.max_aniso,
+                options.lod_bias, options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, out, lam, ratio, texels)
+    if diagnostics is not None:
+        diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)
+    return out

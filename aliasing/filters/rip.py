@@ -1,0 +1,96 @@
+"""RIP-map filtering: each axis of the texture coarsened on its own (the notes' "RIP Maps").
+
+Notes
+-----
+The footprint's extent along each texture axis, in texels per pixel, is taken like GL's rho but
+per axis: rho_u = max(|du/dx|, |du/dy|), rho_v = max(|dv/dx|, |dv/dy|); lambda_u = clamp(log2 rho_u
++ bias, min_lod, max_lod) and likewise lambda_v, each then clamped to its axis' coarsest level.
+Level (i, j) of the RIP map is reduced 2^i along u and 2^j along v. With i0 = floor(lambda_u),
+i1 = i0 + 1, f_u = frac(lambda_u) (magnification, lambda <= 0, uses i0 = i1 = 0) and likewise j,
+the result blends the four neighbouring levels bilinearly sampled:
+
+    (1 - f_u)(1 - f_v) T(i0, j0) + f_u (1 - f_v) T(i1, j0) + (1 - f_u) f_v T(i0, j1) + f_u f_v T(i1, j1).
+
+A RIP map removes the over-blur of an isotropic MIP level only for axis-aligned anisotropy: when
+the footprint is rotated with respect to the texture axes (an in-plane rotation), both rho_u and
+rho_v grow and RIP degrades towards trilinear. Storage is 4x the base level (the notes).
+
+References
+----------
+.. [1] Texture-mapping notes, "RIP Maps" (``shared/reference``).
+.. [2] OpenGL 4.6 core specification, section 8.14.3 (the level and blend rules reused per axis).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from aliasing.filters._common import check_inputs
+from aliasing.filters._mip import bilinear_in_level, linear_levels
+from aliasing.filters.lod import lambda_of
+from aliasing.filters.options import FilterOptions
+
+__all__ = ["sample", "rip_lods"]
+
+
+@njit(cache=True, parallel=True)
+def _rip_lods(jac, bias, min_lod, max_lod, qu, qv, out):
+    for k in prange(jac.shape[0]):
+        ru = max(abs(jac[k, 0, 0]), abs(jac[k, 0, 1]))
+        rv = max(abs(jac[k, 1, 0]), abs(jac[k, 1, 1]))
+        out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
+        out[k, 1] = min(lambda_of(rv, bias, min_lod, max_lod), qv)
+
+
+def rip_lods(texture, jacobian, options) -> np.ndarray:
+    """(lambda_u, lambda_v) per pixel (N, 2), clamped to each axis' coarsest level."""
+    pyr = texture.rip(options.linear_light)
+    out = np.empty((len(jacobian), 2))
+    _rip_lods(jacobian, options.lod_bias, options.min_lod, options.max_lod, float(pyr.n_levels_u - 1), float(pyr.n_levels_v - 1), out)
+    return out
+
+
+@njit(cache=True, parallel=True)
+def _rip_kernel(buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
+    nc = out.shape[1]
+    for k in prange(uv.shape[0]):
+        for ch in range(nc):
+            out[k, ch] = 0.0
+        i0, i1, fu = linear_levels(lam[k, 0], qu)
+        j0, j1, fv = linear_levels(lam[k, 1], qv)
+        for a in range(2):
+            wi = (1.0 - fu) if a == 0 else fu
+            if wi == 0.0:
+                continue
+            i = i0 if a == 0 else i1
+            for b in range(2):
+                wj = (1.0 - fv) if b == 0 else fv
+                if wj == 0.0:
+                    continue
+                j = j0 if b == 0 else j1
+                bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, uv[k, 0], uv[k, 1], mode, border, out[k], wi * wj)
+
+
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
+    """RIP-map lookups at uv (N, 2) with Jacobians (N, 2, 2) in texels per pixel; (N, C) float64.
+
+    ``diagnostics``, if a dict, receives ``lod_u``, ``lod_v`` and ``texels`` (texels read) per pixel.
+    """
+    options = options or FilterOptions()
+    uv, jac = check_inputs(texture, uv, jacobian)
+    pyr = texture.rip(options.linear_light)
+    lam = rip_lods(texture, jac, options)
+    qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1
+    top_i = 0 if not len(lam) else min(qu, int(math.floor(max(lam[:, 0].max(), 0.0))) + 1)
+    top_j = 0 if not len(lam) else min(qv, int(math.floor(max(lam[:, 1].max(), 0.0))) + 1)
+    buf, off, widths, heights = pyr.packed(top_i, top_j)
+    out = np.empty((len(uv), texture.channels))
+    _rip_kernel(buf, off, widths, heights, top_j + 1, min(qu, top_i), min(qv, top_j), uv, lam, texture.wrap_code, texture.border_linear, out)
+    if diagnostics is not None:
+        fu = (lam[:, 0] > 0) & (lam[:, 0] < qu) & (lam[:, 0] != np.floor(lam[:, 0]))
+        fv = (lam[:, 1] > 0) & (lam[:, 1] < qv) & (lam[:, 1] != np.floor(lam[:, 1]))
+        diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * (1 + fu) * (1 + fv))
+    return out
