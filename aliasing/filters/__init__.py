@@ -8,7 +8,7 @@ returns linear-light colours (N, C) float64.
 from __future__ import annotations
 
 from aliasing.errors import FilterError, suggest
-from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, trilinear
+from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, sat, trilinear
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["FILTERS", "FOOTPRINT_FREE", "FUSED_SHADERS", "get_filter", "FilterOptions", "filter_names"]
@@ -21,6 +21,7 @@ FILTERS = {
     "rip": rip.sample,
     "aniso": aniso.sample,
     "ewa": ewa.sample,
+    "sat": sat.sample,
 }
 
 

@@ -95,14 +95,25 @@ def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso
             out[k, ch] = 0.0
         n, _, _, ax, ay = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
         d1, d2, f = linear_levels(lam[k], q)
-        wgt = 1.0 / n
+        first = np.zeros(4)
+        probe = np.zeros(4)
         for p in range(n):
             t = (p + 0.5) / n - 0.5
             u = uv[k, 0] + t * ax / w0
             v = uv[k, 1] + t * ay / h0
-            bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, out[k], wgt * (1.0 - f))
+            for ch in range(nc):
+                probe[ch] = 0.0
+            bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, probe, 1.0 - f)
             if f > 0.0:
-                bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, out[k], wgt * f)
+                bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, probe, f)
+            if p == 0:
+                for ch in range(nc):
+                    first[ch] = probe[ch]
+            # mean accumulated relative to the first probe: exact for a constant texture
+            for ch in range(nc):
+                out[k, ch] += (probe[ch] - first[ch]) / n
+        for ch in range(nc):
+            out[k, ch] += first[ch]
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:

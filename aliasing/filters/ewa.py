@@ -65,6 +65,12 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     t1 = np.int64(math.floor(tt + 2.0 * inv_det * v_sqrt))
     floor_w = math.exp(-ALPHA)
     tmp = np.zeros(4)
+    ref = np.zeros(4)
+    # weighted mean accumulated relative to the texel nearest the centre: exact for a constant texture
+    ri = wrap_index(np.int64(math.floor(ss + 0.5)), w, mode)
+    rj = wrap_index(np.int64(math.floor(tt + 0.5)), h, mode)
+    for ch in range(nc):
+        ref[ch] = texel(tex, ri, rj, ch, border)
     sum_w = 0.0
     count = 0
     for it in range(t0, t1 + 1):
@@ -77,12 +83,12 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
                 wgt = math.exp(-ALPHA * r2) - floor_w
                 ii = wrap_index(i_s, w, mode)
                 for ch in range(nc):
-                    tmp[ch] += wgt * texel(tex, ii, jj, ch, border)
+                    tmp[ch] += wgt * (texel(tex, ii, jj, ch, border) - ref[ch])
                 sum_w += wgt
                 count += 1
     if sum_w > 0.0:
         for ch in range(nc):
-            acc[ch] += weight * tmp[ch] / sum_w
+            acc[ch] += weight * (ref[ch] + tmp[ch] / sum_w)
     else:  # cannot happen with the unit radius; keep the result defined
         bilinear_in_level(buf, off, widths, heights, nc, lev, s, t, mode, border, acc, weight)
         count = 4

@@ -1,0 +1,141 @@
+"""Summed-area-table filtering (Crow 1984): the exact box average over the footprint's bounding box.
+
+Notes
+-----
+The pixel footprint, the parallelogram uv + J [-1/2, 1/2]^2 (texels), is replaced by its
+axis-aligned bounding rectangle of half-extents e_u = (|du/dx| + |du/dy|) / 2 and
+e_v = (|dv/dx| + |dv/dy|) / 2, at least half a texel each (below that the table degenerates to a
+box-reconstructed point sample). The result is the exact mean of the box-reconstructed texture
+over that rectangle:
+
+    (1 / area) [F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0)],   F(x, y) = integral over [0,x] x [0,y],
+
+with F from the summed-area table by bilinear interpolation. Wrap modes: repeat (and mirror, with
+the table of the mirrored 2W x 2H period) use F(x, y) = a b S + a R(y') + b C(x') + F(x', y') for
+x = a W + x', y = b H + y'; clamp and border split each axis into the parts below, inside and above
+the texture (edge texels or the border colour outside). Storage: one level, in float64 (counted).
+
+References
+----------
+.. [1] F. C. Crow, "Summed-Area Tables for Texture Mapping", SIGGRAPH 1984.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from aliasing.filters._common import check_inputs
+from aliasing.texture.sat import SummedAreaTable
+from aliasing.texture.wrap import BORDER, CLAMP
+
+__all__ = ["sample", "table_for"]
+
+
+@njit(cache=True, inline="always")
+def _f_in(t, x, y, ch):
+    """F(x, y) for 0 <= x <= W, 0 <= y <= H: bilinear interpolation of the table."""
+    h = t.shape[0] - 1
+    w = t.shape[1] - 1
+    x = min(max(x, 0.0), float(w))
+    y = min(max(y, 0.0), float(h))
+    i = min(np.int64(math.floor(x)), w - 1)
+    j = min(np.int64(math.floor(y)), h - 1)
+    a = x - i
+    b = y - j
+    return ((1 - a) * (1 - b) * t[j, i, ch] + a * (1 - b) * t[j, i + 1, ch]
+            + (1 - a) * b * t[j + 1, i, ch] + a * b * t[j + 1, i + 1, ch])
+
+
+@njit(cache=True, inline="always")
+def _f_periodic(t, x, y, ch):
+    h = t.shape[0] - 1
+    w = t.shape[1] - 1
+    a = math.floor(x / w)
+    b = math.floor(y / h)
+    xr = x - a * w
+    yr = y - b * h
+    return a * b * t[h, w, ch] + a * _f_in(t, w, yr, ch) + b * _f_in(t, xr, h, ch) + _f_in(t, xr, yr, ch)
+
+
+@njit(cache=True, inline="always")
+def _segments(lo, hi, n):
+    """Split [lo, hi] into (below 0, inside [0, n], above n) lengths and the inside bounds."""
+    below = max(0.0, min(hi, 0.0) - lo)
+    above = max(0.0, hi - max(lo, float(n)))
+    ilo = min(max(lo, 0.0), float(n))
+    ihi = min(max(hi, 0.0), float(n))
+    return below, above, ilo, ihi
+
+
+@njit(cache=True, inline="always")
+def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
+    """Integral over [x0, x1] x [y0, y1] of the edge-extended (clamp) or bordered texture."""
+    h = t.shape[0] - 1
+    w = t.shape[1] - 1
+    bx0, bx1, ix0, ix1 = _segments(x0, x1, w)
+    by0, by1, iy0, iy1 = _segments(y0, y1, h)
+    inner = _f_in(t, ix1, iy1, ch) - _f_in(t, ix0, iy1, ch) - _f_in(t, ix1, iy0, ch) + _f_in(t, ix0, iy0, ch)
+    area_in = (ix1 - ix0) * (iy1 - iy0)
+    area = (x1 - x0) * (y1 - y0)
+    if border_mode:
+        return inner + (area - area_in) * border[ch]
+    # edge strips: the first/last column (row) integrated over the inside span, times the outside length
+    col0 = _f_in(t, 1.0, iy1, ch) - _f_in(t, 1.0, iy0, ch)
+    col1 = (_f_in(t, w, iy1, ch) - _f_in(t, w, iy0, ch)) - (_f_in(t, w - 1.0, iy1, ch) - _f_in(t, w - 1.0, iy0, ch))
+    row0 = _f_in(t, ix1, 1.0, ch) - _f_in(t, ix0, 1.0, ch)
+    row1 = (_f_in(t, ix1, h, ch) - _f_in(t, ix0, h, ch)) - (_f_in(t, ix1, h - 1.0, ch) - _f_in(t, ix0, h - 1.0, ch))
+    c00 = t[1, 1, ch] - t[1, 0, ch] - t[0, 1, ch] + t[0, 0, ch]
+    c10 = t[1, w, ch] - t[1, w - 1, ch] - t[0, w, ch] + t[0, w - 1, ch]
+    c01 = t[h, 1, ch] - t[h, 0, ch] - t[h - 1, 1, ch] + t[h - 1, 0, ch]
+    c11 = t[h, w, ch] - t[h, w - 1, ch] - t[h - 1, w, ch] + t[h - 1, w - 1, ch]
+    return (inner + bx0 * col0 + bx1 * col1 + by0 * row0 + by1 * row1
+            + bx0 * by0 * c00 + bx1 * by0 * c10 + bx0 * by1 * c01 + bx1 * by1 * c11)
+
+
+@njit(cache=True, parallel=True)
+def _sat_kernel(t, pw, ph, w0, h0, uv, jac, mode, border, out, texels):
+    nc = out.shape[1]
+    periodic = mode != CLAMP and mode != BORDER
+    for k in prange(uv.shape[0]):
+        # the rectangle in the table's texel units (the base level's, scaled to the period)
+        cx = uv[k, 0] * w0
+        cy = uv[k, 1] * h0
+        eu = max(0.5 * (abs(jac[k, 0, 0]) + abs(jac[k, 0, 1])), 0.5)
+        ev = max(0.5 * (abs(jac[k, 1, 0]) + abs(jac[k, 1, 1])), 0.5)
+        x0, x1, y0, y1 = cx - eu, cx + eu, cy - ev, cy + ev
+        area = (x1 - x0) * (y1 - y0)
+        texels[k] = 4 if periodic else 36
+        for ch in range(nc):
+            if periodic:
+                s = _f_periodic(t, x1, y1, ch) - _f_periodic(t, x0, y1, ch) - _f_periodic(t, x1, y0, ch) + _f_periodic(t, x0, y0, ch)
+            else:
+                s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
+            out[k, ch] = s / area
+
+
+def table_for(texture) -> SummedAreaTable:
+    """The texture's summed-area table, built once and kept with the texture."""
+    key = ("sat", texture.wrap)
+    if key not in texture._pyramids:
+        texture._pyramids[key] = SummedAreaTable(texture)
+    return texture._pyramids[key]
+
+
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
+    """Box averages over each footprint's bounding rectangle; uv (N, 2), J (N, 2, 2) in texels.
+
+    ``diagnostics``, if a dict, receives ``texels`` (table entries read per channel) per pixel.
+    ``options`` are accepted and unused (the box has no level of detail).
+    """
+    uv, jac = check_inputs(texture, uv, jacobian)
+    sat = table_for(texture)
+    out = np.empty((len(uv), texture.channels))
+    texels = np.empty(len(uv), dtype=np.int64)
+    _sat_kernel(sat.table, sat.period[0], sat.period[1], float(texture.width), float(texture.height), uv, jac,
+                texture.wrap_code, texture.border_linear, out, texels)
+    if diagnostics is not None:
+        diagnostics.update(texels=texels)
+    return out
