@@ -16,9 +16,8 @@ OUTPUT_SUFFIXES = (".png", ".exr", ".tif", ".tiff")
 
 
 def _render(args) -> int:
-    from aliasing.filters import get_filter
     from aliasing.raster import INTERPOLATIONS
-    from aliasing.render import render
+    from aliasing.render import check_method, render
     from aliasing.scene import load_scene
     from aliasing.texture import write_image
 
@@ -26,7 +25,7 @@ def _render(args) -> int:
     if out.suffix.lower() not in OUTPUT_SUFFIXES:
         raise AliasingError(f"-o/--output must end in one of {', '.join(OUTPUT_SUFFIXES)}, got {str(out)!r}")
     if args.filter is not None:
-        get_filter(args.filter)
+        check_method(args.filter)
     if args.interp is not None and args.interp not in INTERPOLATIONS:
         raise AliasingError(f"--interp must be one of {', '.join(INTERPOLATIONS)}, got {args.interp!r}{suggest(args.interp, INTERPOLATIONS)}")
     t0 = time.perf_counter()
@@ -34,7 +33,9 @@ def _render(args) -> int:
     if not out.parent.exists():
         out.parent.mkdir(parents=True, exist_ok=True)
     t1 = time.perf_counter()
-    frame = render(scene, filter_name=args.filter, interpolation=args.interp)
+    if args.samples is not None and args.samples < 1:
+        raise AliasingError(f"--samples must be >= 1, got {args.samples}")
+    frame = render(scene, filter_name=args.filter, interpolation=args.interp, reference_samples=args.samples)
     t2 = time.perf_counter()
     write_image(out, frame.image)
     t3 = time.perf_counter()
@@ -57,7 +58,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render one scene (TOML) to an image", description="Render one scene file to PNG, EXR or TIFF.")
     r.add_argument("scene", help="scene file (TOML), e.g. studies/oblique_plane.toml")
     r.add_argument("-o", "--output", required=True, help="output image: .png (sRGB 8-bit), .exr (linear float), .tif (sRGB 16-bit)")
-    r.add_argument("--filter", help="texture filter (overrides the scene's render.filter)")
+    r.add_argument("--filter", help="texture filter, or 'reference' for the ground truth (overrides the scene's render.filter)")
+    r.add_argument("--samples", type=int, help="sub-scanlines per pixel for --filter reference (default 8)")
     r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
     r.set_defaults(func=_render)
     return p

@@ -7,13 +7,24 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import FUSED_SHADERS, FOOTPRINT_FREE, get_filter
+from aliasing.filters import FILTERS, FUSED_SHADERS, FOOTPRINT_FREE, get_filter
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
-__all__ = ["Frame", "render", "shade"]
+__all__ = ["Frame", "render", "shade", "METHODS", "check_method"]
+
+#: What ``render`` accepts as a filter: every registered filter and the ground-truth reference.
+METHODS = tuple(FILTERS) + ("reference",)
+
+
+def check_method(name: str) -> str:
+    """``name`` if it is a filter or "reference", else a FilterError listing the valid ones."""
+    if name == "reference":
+        return name
+    get_filter(name)
+    return name
 
 
 @dataclass(frozen=True, eq=False)
@@ -64,17 +75,25 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     return image
 
 
-def render(scene, *, filter_name: str | None = None, interpolation: str | None = None) -> Frame:
-    """Render a `Scene` with its render settings (``filter_name``/``interpolation`` override them)."""
+def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None) -> Frame:
+    """Render a `Scene` with its render settings (``filter_name``/``interpolation`` override them).
+
+    ``filter_name="reference"`` renders the ground truth (`aliasing.reference`) with
+    ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`).
+    """
+    from aliasing.reference import DEFAULT_SAMPLES, reference_image
+
     settings = scene.render
-    name = filter_name or settings.filter
-    get_filter(name)  # unknown names fail before any work
+    name = check_method(filter_name or settings.filter)  # unknown names fail before any work
     t0 = time.perf_counter()
     meshes = [o.mesh for o in scene.objects]
+    textures = [scene.textures[o.texture] for o in scene.objects]
     frags = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
-                      jacobian=name not in FOOTPRINT_FREE, extras=False)
+                      jacobian=name not in FOOTPRINT_FREE and name != "reference", extras=False)
     t1 = time.perf_counter()
-    image = shade(frags, [scene.textures[o.texture] for o in scene.objects], name, settings.options, settings.background,
-                  meshes=meshes, camera=scene.camera)
+    if name == "reference":
+        image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
+    else:
+        image = shade(frags, textures, name, settings.options, settings.background, meshes=meshes, camera=scene.camera)
     t2 = time.perf_counter()
     return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1})

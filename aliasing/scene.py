@@ -234,7 +234,7 @@ def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
             tex = read_texture(path, encoding=enc, wrap=wrap)
         if "border" in t:
             border = ctx.vector(t, "border", where, tex.channels)
-            tex = Texture(tex.data, tex.encoding, tex.wrap, border)
+            tex = Texture(tex.data, tex.encoding, tex.wrap, border, tex.analytic)
         return tex
     except SceneError:
         raise
@@ -322,7 +322,7 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     except AliasingError as e:
         ctx.fail("render.options", f"is invalid: {e}")
     return RenderSettings(
-        filter=ctx.choice(t, "filter", "render", tuple(FILTERS), "bilinear"),
+        filter=ctx.choice(t, "filter", "render", tuple(FILTERS) + ("reference",), "bilinear"),
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18)),
         options=options,

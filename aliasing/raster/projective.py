@@ -24,7 +24,7 @@ from numba import njit
 
 from aliasing.camera import Camera
 
-__all__ = ["projective_maps", "apply_map", "object_offsets"]
+__all__ = ["projective_maps", "apply_map", "object_offsets", "depth_limits"]
 
 
 def _pixel_affine(camera: Camera):
@@ -76,6 +76,32 @@ def projective_maps(meshes, camera: Camera) -> np.ndarray:
         m[~ok] = 0.0
         out.append(m)
     return np.concatenate(out) if out else np.zeros((0, 3, 3))
+
+
+def depth_limits(meshes, camera: Camera) -> np.ndarray:
+    """Per source triangle (sign, w_far, w_near) such that a pixel position (x, y) sees the plane
+    between the near and far planes iff w_far <= sign W(x, y) <= w_near, W the map's denominator.
+
+    Perspective: the hit depth is z = -(P0 . n) / W, so z > 0 needs sign W = -sign(P0 . n) and
+    n <= z <= f becomes |P0 . n| / f <= |W| <= |P0 . n| / n. Orthographic: W is constant, every
+    ray hits (sign W, 0, inf)."""
+    out = []
+    for mesh in meshes:
+        pos, _ = mesh.corners()
+        p = camera.to_camera(pos.reshape(-1, 3)).reshape(-1, 3, 3)
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        lim = np.zeros((len(p), 3))
+        if camera.is_perspective:
+            pn = np.einsum("ij,ij->i", p[:, 0], n)
+            lim[:, 0] = -np.sign(pn)
+            lim[:, 1] = np.abs(pn) / camera.far
+            lim[:, 2] = np.abs(pn) / camera.near
+        else:
+            lim[:, 0] = np.sign(n[:, 2]) * -1.0
+            lim[:, 1] = 0.0
+            lim[:, 2] = np.inf
+        out.append(lim)
+    return np.concatenate(out) if out else np.zeros((0, 3))
 
 
 def object_offsets(meshes) -> np.ndarray:

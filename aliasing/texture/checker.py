@@ -63,4 +63,4 @@ def checkerboard(size=256, checks=8, colors=((0.0, 0.0, 0.0), (1.0, 1.0, 1.0)), 
     u = (np.arange(w) + 0.5) / w
     v = (np.arange(h) + 0.5) / h
     data = checker_value(u[None, :], v[:, None], spec.checks, spec.colors)
-    return Texture(data, encoding=encoding, wrap=wrap)
+    return Texture(data, encoding=encoding, wrap=wrap, analytic=spec)

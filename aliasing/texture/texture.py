@@ -31,6 +31,9 @@ class Texture:
     wrap : {"repeat", "mirror", "clamp", "border"}
     border : sequence of C floats
         Linear-light colour returned outside the texture for ``wrap="border"``.
+    analytic : CheckerSpec or None
+        The continuous pattern the texels sample, when known (set by `checkerboard`): the
+        ground-truth reference integrates it instead of the texels.
 
     Domain and range: ``linear`` is float32, finite; nothing is clipped (HDR values stay).
     """
@@ -39,6 +42,7 @@ class Texture:
     encoding: str = "linear"
     wrap: str = "repeat"
     border: tuple = (0.0, 0.0, 0.0, 0.0)
+    analytic: object = None
     linear: np.ndarray = field(init=False, repr=False)
     _pyramids: dict = field(init=False, repr=False, default_factory=dict)
 
@@ -97,6 +101,17 @@ class Texture:
     def border_linear(self) -> np.ndarray:
         return np.asarray(self.border, dtype=np.float64)
 
+    def cells(self) -> np.ndarray:
+        """The piecewise-constant pattern (rows, cols, C) in linear light that this texture
+        stands for: the analytic checker's n_v x n_u checks when known, else the texels."""
+        if self.analytic is None:
+            return self.linear.astype(np.float64)
+        nu, nv = self.analytic.checks
+        j, i = np.mgrid[0:nv, 0:nu]
+        colours = decode(self.analytic.colors, self.encoding)
+        c = colours[(i + j) % 2]
+        return np.ascontiguousarray(c[..., : self.channels] if c.shape[-1] >= self.channels else np.repeat(c[..., :1], self.channels, -1))
+
     @property
     def nbytes(self) -> int:
         """Bytes of the linear-light texels the filters read."""
@@ -122,4 +137,4 @@ class Texture:
 
     def with_wrap(self, wrap: str) -> "Texture":
         """The same texels with another wrap mode."""
-        return Texture(self.data, self.encoding, wrap, self.border)
+        return Texture(self.data, self.encoding, wrap, self.border, self.analytic)
