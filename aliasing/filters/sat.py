@@ -10,7 +10,8 @@ over that rectangle:
 
     (1 / area) [F(x1, y1) - F(x0, y1) - F(x1, y0) + F(x0, y0)],   F(x, y) = integral over [0,x] x [0,y],
 
-with F from the summed-area table by bilinear interpolation. Wrap modes: repeat (and mirror, with
+with F from the summed-area table by bilinear interpolation (the table holds T - T[0, 0], which is
+added back: a constant texture then stays exactly constant). Wrap modes: repeat (and mirror, with
 the table of the mirrored 2W x 2H period) use F(x, y) = a b S + a R(y') + b C(x') + F(x', y') for
 x = a W + x', y = b H + y'; clamp and border split each axis into the parts below, inside and above
 the texture (edge texels or the border colour outside). Storage: one level, in float64 (counted).
@@ -96,7 +97,7 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
 
 
 @njit(cache=True, parallel=True)
-def _sat_kernel(t, pw, ph, w0, h0, uv, jac, mode, border, out, texels):
+def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
     nc = out.shape[1]
     periodic = mode != CLAMP and mode != BORDER
     for k in prange(uv.shape[0]):
@@ -113,7 +114,7 @@ def _sat_kernel(t, pw, ph, w0, h0, uv, jac, mode, border, out, texels):
                 s = _f_periodic(t, x1, y1, ch) - _f_periodic(t, x0, y1, ch) - _f_periodic(t, x1, y0, ch) + _f_periodic(t, x0, y0, ch)
             else:
                 s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
-            out[k, ch] = s / area
+            out[k, ch] = offset[ch] + s / area
 
 
 def table_for(texture) -> SummedAreaTable:
@@ -134,8 +135,8 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     sat = table_for(texture)
     out = np.empty((len(uv), texture.channels))
     texels = np.empty(len(uv), dtype=np.int64)
-    _sat_kernel(sat.table, sat.period[0], sat.period[1], float(texture.width), float(texture.height), uv, jac,
-                texture.wrap_code, texture.border_linear, out, texels)
+    _sat_kernel(sat.table, sat.offset, float(texture.width), float(texture.height), uv, jac,
+                texture.wrap_code, texture.border_linear - sat.offset, out, texels)
     if diagnostics is not None:
         diagnostics.update(texels=texels)
     return out

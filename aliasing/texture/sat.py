@@ -1,6 +1,6 @@
 """Summed-area tables (Crow 1984): exact box integrals of a texture over any rectangle.
 
-S[j, i] = sum of texels T[0:j, 0:i] in float64 (the "wider type": float32 sums of a 4096^2
+S[j, i] = sum of (T - T[0, 0]) over texels [0:j, 0:i] in float64 (the "wider type": float32 sums of a 4096^2
 texture would lose 7 bits), shape (H + 1, W + 1, C). The integral of the piecewise-constant
 (box-reconstructed) texture over [0, x] x [0, y] in texel units is the bilinear interpolation of S
 at (x, y), so any rectangle's integral is four such values.
@@ -23,8 +23,10 @@ class SummedAreaTable:
             base = np.concatenate([base, base[:, ::-1]], axis=1)
             base = np.concatenate([base, base[::-1]], axis=0)
         h, w, c = base.shape
+        # sums of T - T[0, 0]: smaller magnitudes, and exactly zero for a constant texture
+        self.offset = base[0, 0].copy()
         table = np.zeros((h + 1, w + 1, c))
-        np.cumsum(np.cumsum(base, axis=0), axis=1, out=table[1:, 1:])
+        np.cumsum(np.cumsum(base - self.offset, axis=0), axis=1, out=table[1:, 1:])
         self.table = table
         self.period = (w, h)
         self.base_bytes = texture.nbytes
