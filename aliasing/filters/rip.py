@@ -2,9 +2,11 @@
 
 Notes
 -----
-The footprint's extent along each texture axis, in texels per pixel, is taken like GL's rho but
-per axis: rho_u = max(|du/dx|, |du/dy|), rho_v = max(|dv/dx|, |dv/dy|); lambda_u = clamp(log2 rho_u
-+ bias, min_lod, max_lod) and likewise lambda_v, each then clamped to its axis' coarsest level.
+The footprint's extent along each texture axis, in texels per pixel, is the side of the axis-aligned
+bounding box of the pixel's parallelogram J [-1/2, 1/2]^2: rho_u = |du/dx| + |du/dy|,
+rho_v = |dv/dx| + |dv/dy| (for an axis-aligned footprint, J diagonal, these are GL's per-axis
+scales); lambda_u = clamp(log2 rho_u + bias, min_lod, max_lod) and likewise lambda_v, each then
+clamped to its axis' coarsest level.
 Level (i, j) of the RIP map is reduced 2^i along u and 2^j along v. With i0 = floor(lambda_u),
 i1 = i0 + 1, f_u = frac(lambda_u) (magnification, lambda <= 0, uses i0 = i1 = 0) and likewise j,
 the result blends the four neighbouring levels bilinearly sampled:
@@ -12,8 +14,8 @@ the result blends the four neighbouring levels bilinearly sampled:
     (1 - f_u)(1 - f_v) T(i0, j0) + f_u (1 - f_v) T(i1, j0) + (1 - f_u) f_v T(i0, j1) + f_u f_v T(i1, j1).
 
 A RIP map removes the over-blur of an isotropic MIP level only for axis-aligned anisotropy: when
-the footprint is rotated with respect to the texture axes (an in-plane rotation), both rho_u and
-rho_v grow and RIP degrades towards trilinear. Storage is 4x the base level (the notes).
+the footprint is rotated with respect to the texture axes (an in-plane rotation), the bounding box
+grows along both axes and RIP blurs like (or more than) trilinear. Storage is 4x the base level (the notes).
 
 References
 ----------
@@ -39,8 +41,8 @@ __all__ = ["sample", "rip_lods"]
 @njit(cache=True, parallel=True)
 def _rip_lods(jac, bias, min_lod, max_lod, qu, qv, out):
     for k in prange(jac.shape[0]):
-        ru = max(abs(jac[k, 0, 0]), abs(jac[k, 0, 1]))
-        rv = max(abs(jac[k, 1, 0]), abs(jac[k, 1, 1]))
+        ru = abs(jac[k, 0, 0]) + abs(jac[k, 0, 1])
+        rv = abs(jac[k, 1, 0]) + abs(jac[k, 1, 1])
         out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
         out[k, 1] = min(lambda_of(rv, bias, min_lod, max_lod), qv)
 

@@ -140,6 +140,18 @@ class MipPyramid(_Pyramid):
             self._stored[k] = np.ascontiguousarray(_halve_both(self._get(k - 1)))
         return self._stored[k]
 
+    def set_levels(self, levels) -> "MipPyramid":
+        """Replace levels 1.. with given arrays (a prefiltered chain, or test patterns such as
+        piglit's one colour per level); each must have level k's size and the base's channels."""
+        for k, lv in enumerate(levels, start=1):
+            a = np.ascontiguousarray(lv, dtype=np.float32)
+            want = (self.size(k)[1], self.size(k)[0], self.texture.channels)
+            if a.shape != want:
+                raise ValueError(f"MIP level {k} must have shape {want}, got {a.shape}")
+            self._stored[k] = a
+            self._decoded.pop(k, None)
+        return self
+
     def level(self, k: int) -> np.ndarray:
         if not 0 <= k < self.n_levels:
             raise IndexError(f"MIP level {k} outside 0..{self.n_levels - 1}")

@@ -1,0 +1,161 @@
+"""Footprint filters (mip_nearest, trilinear, rip, aniso, ewa, sat): hard cases and CTS-style checks."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from aliasing.camera import Camera
+from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.geometry import checker_plane
+from aliasing.raster import rasterize
+from aliasing.texture import Texture, checkerboard
+
+FOOTPRINT = ["mip_nearest", "trilinear", "rip", "aniso", "ewa", "sat"]
+
+
+def _iso(scale, n=1):
+    return np.tile(np.eye(2) * scale, (n, 1, 1))
+
+
+def _oblique(obliquity=60.0, checks=16, size=128, rotation=0.0):
+    cam = Camera(width=size, height=size, fov_y=60)
+    mesh = checker_plane(cam, size=6.0, repeats=2.0, distance=3.0, obliquity=obliquity, rotation=rotation)
+    f = rasterize(mesh, cam)
+    tex = checkerboard(256, checks)
+    return tex, f.uv[f.mask], f.texel_jacobian(256, 256)
+
+
+@pytest.mark.parametrize("name", FOOTPRINT)
+def test_zero_derivatives_give_base_level_and_no_nan(name):
+    tex = checkerboard(64, 8)
+    uv = np.random.default_rng(1).random((100, 2))
+    out = get_filter(name)(tex, uv, np.zeros((100, 2, 2)))
+    assert np.all(np.isfinite(out))
+    # sat's smallest box is one texel wide: the box average of the box-reconstructed texture over
+    # a texel-sized box is exactly bilinear interpolation (up to the table's rounding)
+    np.testing.assert_allclose(out, get_filter("bilinear")(tex, uv, None), atol=1e-12 if name != "sat" else 1e-9)
+
+
+@pytest.mark.parametrize("name", ["mip_nearest", "trilinear"])
+@pytest.mark.parametrize("k", range(6))
+@pytest.mark.parametrize("opts, level_of", [
+    ({}, lambda k: k),
+    ({"lod_bias": 1.0}, lambda k: min(k + 1, 6)),
+    ({"lod_bias": -2.0}, lambda k: max(k - 2, 0)),
+    ({"max_lod": 2.0}, lambda k: min(k, 2)),
+    ({"min_lod": 3.0}, lambda k: max(k, 3)),
+])
+def test_piglit_miplevel_selection(name, k, opts, level_of):
+    """piglit tex-miplevel-selection: level k filled with colour k, a screen-aligned footprint
+    scaled by 2^k returns colour k; bias and min/max LOD clamps move it as GL says."""
+    tex = Texture(np.zeros((64, 64, 1)))
+    pyr = tex.mip()
+    pyr.set_levels([np.full((64 >> j, 64 >> j, 1), float(j)) for j in range(1, 7)])
+    uv = np.random.default_rng(k).random((50, 2))
+    out = get_filter(name)(tex, uv, _iso(2.0**k, 50), options=FilterOptions(**opts))
+    np.testing.assert_allclose(out, level_of(k), atol=1e-12)
+
+
+def test_rip_equals_trilinear_for_isotropic_axis_aligned_footprints():
+    """At integer lambda both read the same level ((k, k) of the RIP map is MIP level k); at
+    fractional lambda RIP also reads the off-diagonal levels: the difference is bounded by
+    f (1 - f) |T(k+1, k) + T(k, k+1) - T(k) - T(k+1)| and is small on a smooth texture."""
+    rng = np.random.default_rng(4)
+    tex = Texture(rng.random((64, 64, 3)))
+    uv = rng.random((300, 2))
+    for k in range(5):
+        j = _iso(2.0**k, 300)
+        np.testing.assert_allclose(get_filter("rip")(tex, uv, j), get_filter("trilinear")(tex, uv, j), atol=1e-6)
+    j = _iso(2.0**2.5, 300)
+    assert np.abs(get_filter("rip")(tex, uv, j) - get_filter("trilinear")(tex, uv, j)).max() < 0.1
+
+
+def test_anisotropic_filters_differ_from_trilinear_by_2_to_5_percent():
+    """VK-GL-CTS texture.filtering.anisotropy: on an oblique plane anisotropic filtering must
+    visibly differ from isotropic (mean |difference| > 0.02) without breaking it (< 0.05).
+    Plane at 75 degrees, 16 checks on a 256^2 texture (0.043 / 0.023 / 0.030 measured)."""
+    tex, uv, jac = _oblique(obliquity=75.0)
+    tri = get_filter("trilinear")(tex, uv, jac)
+    for name in ("aniso", "rip", "ewa"):
+        d = np.abs(get_filter(name)(tex, uv, jac) - tri).mean()
+        assert 0.02 < d < 0.05, (name, d)
+
+
+def test_rip_loses_its_advantage_under_in_plane_rotation():
+    """RIP maps only handle axis-aligned anisotropy. Against the ground truth, RIP beats trilinear
+    on the plane whose anisotropy is along v (measured RMS 0.044 vs 0.067) but not when the
+    texture is rotated 45 degrees in the plane (0.067 vs 0.068), where EWA still does."""
+    from aliasing.reference import reference_image
+
+    err = {}
+    for rot in (0.0, 45.0):
+        cam = Camera(width=128, height=128, fov_y=60)
+        mesh = checker_plane(cam, size=6.0, repeats=2.0, distance=3.0, obliquity=60.0, rotation=rot)
+        f = rasterize(mesh, cam)
+        tex = checkerboard(256, 16)
+        ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0))[f.mask]
+        uv, jac = f.uv[f.mask], f.texel_jacobian(256, 256)
+        err[rot] = {n: np.sqrt(np.mean((get_filter(n)(tex, uv, jac) - ref) ** 2)) for n in ("trilinear", "rip", "ewa")}
+    assert err[0.0]["rip"] < 0.8 * err[0.0]["trilinear"]
+    assert err[45.0]["rip"] > 0.9 * err[45.0]["trilinear"]
+    assert err[45.0]["ewa"] < 0.9 * err[45.0]["trilinear"]
+
+
+@pytest.mark.parametrize("obliquity", [89.0, 89.9, 89.99])
+def test_grazing_planes_every_footprint_filter(obliquity):
+    cam = Camera(width=48, height=48, fov_y=60)
+    mesh = checker_plane(cam, size=200.0, repeats=100.0, distance=2.0, obliquity=obliquity)
+    f = rasterize(mesh, cam)
+    tex = checkerboard(64, 8)
+    jac = f.texel_jacobian(64, 64)
+    for name in FOOTPRINT:
+        diag = {}
+        kw = {"diagnostics": diag}
+        out = get_filter(name)(tex, f.uv[f.mask], jac, options=FilterOptions(max_aniso=16), **kw)
+        assert np.all(np.isfinite(out)) and out.min() >= -1e-9 and out.max() <= 1 + 1e-9
+        if "lod" in diag:
+            assert np.all(np.isfinite(diag["lod"])) and diag["lod"].max() <= tex.mip().n_levels - 1
+        if "probes" in diag:
+            assert diag["probes"].max() <= 16
+
+
+@settings(max_examples=300, deadline=None)
+@given(j=st.lists(st.floats(-1e4, 1e4), min_size=4, max_size=4), u=st.floats(-100, 100), v=st.floats(-100, 100),
+       name=st.sampled_from(sorted(FILTERS)))
+def test_every_filter_stays_within_the_texel_range(j, u, v, name):
+    data = np.random.default_rng(23).random((8, 16, 1))
+    out = get_filter(name)(Texture(data), [[u, v]], np.array(j).reshape(1, 2, 2))[0, 0]
+    assert data.min() - 1e-9 <= out <= data.max() + 1e-9
+
+
+@pytest.mark.parametrize("name", ["bilinear", "trilinear", "ewa"])
+def test_float32_and_float64_uv_agree_within_the_precision_bound(name):
+    """u = 1e4 + f: float32 keeps u to ulp(1e4)/2 = 4.9e-4, i.e. 4.9e-4 W texels; a filter that
+    is Lipschitz with constant G (value change per texel) moves by at most G 4.9e-4 W."""
+    rng = np.random.default_rng(8)
+    w = 64
+    data = rng.random((w, w, 1))
+    tex = Texture(data)
+    f = rng.random(500)
+    uv64 = np.stack([1e4 + f, 0.37 + 0 * f], 1)
+    uv32 = uv64.astype(np.float32).astype(np.float64)
+    jac = _iso(1.5, 500)
+    d = np.abs(get_filter(name)(tex, uv64, jac) - get_filter(name)(tex, uv32, jac)).max()
+    bound = 1.0 * (np.spacing(np.float32(1e4)) / 2) * w  # G <= 1 per texel for data in [0, 1]
+    assert d <= bound + 1e-12
+
+
+def test_diagnostics_are_reported():
+    tex, uv, jac = _oblique()
+    for name, keys in {"trilinear": {"lod", "texels"}, "rip": {"lod_u", "lod_v", "texels"},
+                       "aniso": {"lod", "anisotropy", "probes", "texels"}, "ewa": {"lod", "anisotropy", "texels"},
+                       "sat": {"texels"}}.items():
+        diag = {}
+        get_filter(name)(tex, uv, jac, diagnostics=diag)
+        assert keys <= set(diag), name
+        for key in keys:
+            assert len(diag[key]) == len(uv)
+    diag = {}
+    get_filter("aniso")(tex, uv, jac, diagnostics=diag)
+    assert diag["probes"].max() > 1 and np.all(diag["probes"] <= 16)
