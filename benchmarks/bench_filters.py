@@ -14,13 +14,12 @@ from pathlib import Path
 import numpy as np
 import OpenImageIO as oiio
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _peers import GLRenderer, best_of  # noqa: E402
 
-from aliasing.render import render  # noqa: E402
-from aliasing.scene import parse_scene  # noqa: E402
-from aliasing.texture import Texture  # noqa: E402
-from aliasing.texture.pyramid import MipPyramid  # noqa: E402
+from aliasing.peers import GLRenderer, best_of
+from aliasing.render import render
+from aliasing.scene import parse_scene
+from aliasing.texture import Texture
+from aliasing.texture.pyramid import MipPyramid
 
 ROOT = Path(__file__).resolve().parents[1]
 

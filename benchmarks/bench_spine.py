@@ -8,32 +8,24 @@ prints this project's time, the peer's time measured in the same run, and the ra
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
-import sys
+import tomllib
 from pathlib import Path
 
 import numpy as np
 import scipy.ndimage as ndi
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _peers import GLRenderer, best_of  # noqa: E402
 
-from aliasing.camera import Camera  # noqa: E402
-from aliasing.filters import get_filter  # noqa: E402
-from aliasing.render import render  # noqa: E402
-from aliasing.scene import load_scene  # noqa: E402
-from aliasing.texture import checkerboard  # noqa: E402
+from aliasing.peers import GLRenderer, best_of
+from aliasing.filters import get_filter
+from aliasing.render import render
+from aliasing.scene import parse_scene
+from aliasing.texture import checkerboard
 
 ROOT = Path(__file__).resolve().parents[1]
 
 
 def frames(size: int, repeats: int):
-    scene = load_scene(ROOT / "studies" / "oblique_plane.toml")
-    cam = dataclasses.replace(scene.camera, width=size, height=size)
-    from aliasing.scene import parse_scene  # reload objects for the new camera
-    import tomllib
-
     data = tomllib.loads((ROOT / "studies" / "oblique_plane.toml").read_text())
     data["camera"]["resolution"] = [size, size]
     scene = parse_scene(data, base=ROOT / "studies")

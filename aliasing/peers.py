@@ -1,4 +1,10 @@
-"""Peers measured in the same run as the project's code: OpenGL on Mesa llvmpipe (moderngl, EGL)."""
+"""Peers to compare against: OpenGL through moderngl on Mesa llvmpipe (EGL, headless).
+
+Used by the tests (agreement) and the benchmarks (time, measured in the same run). moderngl is
+imported on first use, so the package itself does not depend on it (``pip install -e '.[test]'``
+or ``'.[bench]'`` brings it; Mesa's EGL comes from Debian's libegl1, libegl-mesa0 and
+libgl1-mesa-dri).
+"""
 
 from __future__ import annotations
 
@@ -84,6 +90,16 @@ class GLRenderer:
             return img
         self.ctx.finish()
         return None
+
+
+def render_gl(scene, filter_name: str, renderer: "GLRenderer | None" = None) -> np.ndarray:
+    """A scene's first texture on all its objects, drawn by OpenGL with the GL mode closest to
+    ``filter_name`` (`GL_FILTERS`); returns linear RGB (H, W, 3) float32 with row 0 at the top."""
+    cam = scene.camera
+    gl = renderer or GLRenderer(cam.width, cam.height)
+    tex = scene.textures[scene.objects[0].texture]
+    gl.setup(cam, [o.mesh for o in scene.objects], tex, filter_name)
+    return gl.frame()
 
 
 def best_of(fn, repeats: int = 5) -> float:
