@@ -43,25 +43,45 @@ def mip_build(size: int = 2048, repeats: int = 7):
           f"{b * 1e3:.1f} ms, ratio {a / b:.2f}x (below 1 is faster)")
 
 
-def frames(size: int = 1024, repeats: int = 5):
+GL_CLOSEST = {"point": "point", "bilinear": "bilinear", "mip_nearest": "mip_nearest", "trilinear": "trilinear",
+              "rip": "trilinear", "aniso": "trilinear", "ewa": "trilinear", "sat": "trilinear", "reference": "trilinear"}
+
+
+def _scene(size: int, obliquity: float | None = None):
     data = tomllib.loads((ROOT / "studies" / "oblique_plane.toml").read_text())
     data["camera"]["resolution"] = [size, size]
-    scene = parse_scene(data, base=ROOT / "studies")
+    if obliquity is not None:
+        data["objects"][0]["obliquity"] = obliquity
+        data["objects"][0]["size"] = 2000.0  # reaches the horizon
+        data["objects"][0]["repeats"] = 1000.0
+    return parse_scene(data, base=ROOT / "studies")
+
+
+def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, names=tuple(GL_CLOSEST)):
+    scene = _scene(size, obliquity)
     gl = GLRenderer(size, size)
     tex = scene.textures[scene.objects[0].texture]
-    print(f"frame {size}x{size}, example oblique plane; peer: OpenGL 3.3 on {gl.renderer}")
-    for name in ("mip_nearest", "trilinear"):
+    what = "example oblique plane" if obliquity is None else f"plane at {obliquity} degrees reaching the horizon"
+    print(f"frame {size}x{size}, {what}; peer: OpenGL 3.3 on {gl.renderer}")
+    gl_times = {}
+    for mode, aniso in (("point", 1), ("bilinear", 1), ("mip_nearest", 1), ("trilinear", 1), ("trilinear", 16)):
+        gl.setup(scene.camera, [o.mesh for o in scene.objects], tex, mode, max_aniso=aniso)
+        gl_times[(mode, aniso)] = best_of(lambda: gl.frame(readback=True), repeats)
+    print(f"  llvmpipe LINEAR_MIPMAP_LINEAR with 16x anisotropy: {gl_times[('trilinear', 16)] * 1e3:.1f} ms")
+    for name in names:
         ours = best_of(lambda: render(scene, filter_name=name), repeats)
-        gl.setup(scene.camera, [o.mesh for o in scene.objects], tex, name)
-        theirs = best_of(lambda: gl.frame(readback=True), repeats)
-        img = gl.frame()
-        fr = render(scene, filter_name=name)
-        m = fr.mask
-        d = np.abs(img[m] - fr.image[m]).max(axis=1)
-        print(f"  {name:12s} aliasing {ours * 1e3:7.1f} ms  llvmpipe {theirs * 1e3:7.1f} ms  ratio {ours / theirs:5.2f}x  "
-              f"pixels within 1/255: {np.mean(d <= 1 / 255):.3f}, within 0.05: {np.mean(d <= 0.05):.3f}")
+        peer = GL_CLOSEST[name]
+        theirs = gl_times[(peer, 1)]
+        line = f"  {name:12s} aliasing {ours * 1e3:8.1f} ms   llvmpipe {peer:12s} {theirs * 1e3:7.1f} ms  ratio {ours / theirs:6.2f}x"
+        if name in ("rip", "aniso", "ewa", "sat"):
+            line += f"   vs llvmpipe 16x aniso: {ours / gl_times[('trilinear', 16)]:5.2f}x"
+        print(line)
+    t_tri = best_of(lambda: render(scene, filter_name="trilinear"), repeats)
+    t_ref = best_of(lambda: render(scene, filter_name="reference"), repeats)
+    print(f"  reference (exact box average) costs {t_ref / t_tri:.1f} trilinear frames (target at most 10)")
 
 
 if __name__ == "__main__":
     mip_build()
     frames()
+    frames(obliquity=85.0)
