@@ -74,7 +74,8 @@ def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, n
         theirs = gl_times[(peer, 1)]
         line = f"  {name:12s} aliasing {ours * 1e3:8.1f} ms   llvmpipe {peer:12s} {theirs * 1e3:7.1f} ms  ratio {ours / theirs:6.2f}x"
         if name in ("rip", "aniso", "ewa", "sat"):
-            line += f"   vs llvmpipe 16x aniso: {ours / gl_times[('trilinear', 16)]:5.2f}x"
+            r = ours / gl_times[("trilinear", 16)]
+            line += f"   vs llvmpipe 16x aniso: {r:.3g}x" + (f" ({1 / r:.0f}x faster)" if r < 1 else "")
         print(line)
     t_tri = best_of(lambda: render(scene, filter_name="trilinear"), repeats)
     t_ref = best_of(lambda: render(scene, filter_name="reference"), repeats)
