@@ -51,6 +51,44 @@ def _render(args) -> int:
     return 0
 
 
+def _study(args) -> int:
+    from aliasing.study.analysis import pareto_table
+    from aliasing.study.runner import run_study
+    from aliasing.study.spec import load_study
+
+    study = load_study(args.study)
+    out = Path(args.output or Path("results") / study.name)
+    if args.workers is not None and args.workers < 1:
+        raise AliasingError(f"--workers must be >= 1, got {args.workers}")
+    if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
+        raise AliasingError(f"--scheduler must be a Dask scheduler address like tcp://HOST:PORT, got {args.scheduler!r}")
+    t0 = time.perf_counter()
+    df = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    print(f"study {study.name}: {len(df)} cells in {time.perf_counter() - t0:.1f} s -> {out}/results.csv, results.parquet", file=sys.stderr)
+    front = pareto_table(df)
+    summary = front[front["on_front"]].groupby("filter").size().sort_values(ascending=False)
+    print("filters on the Pareto front of RMS error against shading time (scenarios):", file=sys.stderr)
+    for name, n in summary.items():
+        print(f"  {name:16s} {n}", file=sys.stderr)
+    return 0
+
+
+def _check(args) -> int:
+    from aliasing.study.analysis import check_regression, load_tolerances
+    from aliasing.study.runner import load_results
+
+    results = load_results(args.results)
+    baseline = load_results(args.baseline)
+    problems = check_regression(results, baseline, load_tolerances(args.results))
+    if problems:
+        print(f"aliasing check: {len(problems)} regression(s) against {args.baseline}:", file=sys.stderr)
+        for p in problems:
+            print(f"  {p}", file=sys.stderr)
+        return 1
+    print(f"aliasing check: {len(baseline)} cells hold the baseline {args.baseline}", file=sys.stderr)
+    return 0
+
+
 def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aliasing", description="Render texture-mapped scenes and measure how texture filters alias and blur.")
     p.add_argument("--version", action="version", version=f"aliasing {__version__}")
@@ -62,6 +100,17 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--samples", type=int, help="sub-scanlines per pixel for --filter reference (default 8)")
     r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
     r.set_defaults(func=_render)
+    st = sub.add_parser("study", help="run a sweep (TOML) and write its results table", description="Run a study: every scenario x filter, cached and resumable.")
+    st.add_argument("study", help="study file, e.g. studies/default.toml")
+    st.add_argument("-o", "--output", help="results directory (default results/STUDY_NAME)")
+    st.add_argument("--workers", type=int, help="local processes (default: all cores)")
+    st.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT to run the cells on a cluster")
+    st.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    st.set_defaults(func=_study)
+    ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
+    ch.add_argument("results", help="results directory (or results.csv)")
+    ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")
+    ch.set_defaults(func=_check)
     return p
 
 

@@ -1,0 +1,156 @@
+"""One scenario of a study: build the scene, render the reference once, then every filter, and
+measure. Each (scenario, filter) pair is a cell: one row of the results table."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import platform
+import time
+
+import numpy as np
+
+from aliasing import __version__
+from aliasing.camera import Camera
+from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.geometry import checker_plane
+from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim,
+                              undersampled_mask)
+from aliasing.raster import rasterize
+from aliasing.reference import reference_image
+from aliasing.render import shade
+from aliasing.texture import checkerboard
+from aliasing.texture.sat import SummedAreaTable
+
+__all__ = ["cell_key", "run_scenario", "environment", "CACHE_VERSION"]
+
+#: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
+CACHE_VERSION = 1
+
+
+def environment() -> dict:
+    import numba
+
+    return {"aliasing": __version__, "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
+            "machine": platform.machine()}
+
+
+def cell_key(study, scenario: dict, fspec) -> str:
+    """Content hash of everything a cell's result depends on."""
+    blob = json.dumps({"v": CACHE_VERSION, "aliasing": __version__, "scene": study.scene, "scenario": scenario,
+                       "filter": fspec.name, "options": str(fspec.options), "metrics": list(study.metrics),
+                       "flicker_frames": study.flicker_frames if "flicker" in study.metrics else 0,
+                       "repeats": study.repeats}, sort_keys=True)
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+def _camera(scene, res, shift=(0.0, 0.0), distance=1.0):
+    cam = Camera(width=res, height=res, fov_y=scene["fov_y"], near=0.01, far=1000.0)
+    if shift == (0.0, 0.0):
+        return cam
+    # sub-pixel camera motion: move the eye in its image plane so the plane centre moves by shift px
+    k = distance / cam.focal_px
+    pos = np.asarray(cam.position) + k * (shift[0] * cam.right + shift[1] * cam.true_up)
+    return Camera(position=tuple(pos), target=tuple(np.asarray(cam.target) + pos), width=res, height=res,
+                  fov_y=scene["fov_y"], near=0.01, far=1000.0)
+
+
+def _storage(fname, tex, options) -> int:
+    if fname in ("point", "bilinear", "reference"):
+        return tex.nbytes
+    if fname == "rip":
+        return tex.rip(options.linear_light).nbytes()
+    if fname == "sat":
+        return SummedAreaTable(tex).nbytes
+    return tex.mip(options.linear_light).nbytes()
+
+
+def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
+    if fspec.name == "reference":
+        return reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
+    if diagnostics is not None and fspec.name not in ("point", "bilinear"):
+        idx = frags.pixel_indices()
+        get_filter(fspec.name)(tex, frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height),
+                               options=fspec.options, diagnostics=diagnostics)
+    return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam)
+
+
+def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None) -> list[dict]:
+    """Rows (one per filter spec in ``filters``) for one scenario of ``study``."""
+    sc = study.scene
+    res = scenario["resolution"]
+    cam = _camera(sc, res)
+    tex = checkerboard(scenario["texture_size"], scenario["checks"])
+    mesh = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
+                         obliquity=scenario["obliquity"], rotation=scenario["rotation"])
+    meshes = [mesh]
+    t0 = time.perf_counter()
+    frags = rasterize(meshes, cam)
+    t_raster = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    ref = reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
+    t_ref = time.perf_counter() - t0
+    m = frags.mask
+    # uv units per pixel along the plane, for the masks (the checker has `checks` cells per texture)
+    duv = frags.duv * 1.0
+    per_tex = (scenario["checks"], scenario["checks"])
+    under = undersampled_mask(duv, per_tex, m)
+    resolv = resolvable_mask(duv, per_tex, m)
+    # flicker: frames under sub-pixel motion, and the reference's
+    shifts = [(0.0, 0.0)] + [((k * 0.37) % 1.0, (k * 0.61) % 1.0) for k in range(1, study.flicker_frames)]
+    moving = None
+    if "flicker" in study.metrics:
+        moving = []
+        for s in shifts:
+            c2 = _camera(sc, res, s, scenario["distance"])
+            mesh2 = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
+                                  obliquity=scenario["obliquity"], rotation=scenario["rotation"])
+            f2 = rasterize([mesh2], c2)
+            moving.append((c2, [mesh2], f2, reference_image(f2, [mesh2], c2, [tex], (0.0, 0.0, 0.0))))
+        common = np.logical_and.reduce([mv[2].mask for mv in moving])
+    rows = []
+    for fspec in filters:
+        diag = {}
+        image = _frame(meshes, cam, tex, fspec, frags, diag)
+        best = np.inf
+        for _ in range(study.repeats):
+            t0 = time.perf_counter()
+            _frame(meshes, cam, tex, fspec, frags)
+            best = min(best, time.perf_counter() - t0)
+        row = dict(scenario)
+        row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options),
+                   pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
+        if "aliasing_error" in study.metrics:
+            row["aliasing_error"] = aliasing_error(image, ref, under)
+        if "moire" in study.metrics:
+            row["moire"] = moire_energy(image, ref, m)
+        if "blur" in study.metrics:
+            row["blur"] = blur(image, ref, resolv)
+        if "rmse" in study.metrics:
+            row["rmse"] = rmse(image, ref, m)
+        if "psnr" in study.metrics:
+            row["psnr"] = psnr(np.where(m[..., None], image, 0.0), np.where(m[..., None], ref, 0.0))
+        if "ssim" in study.metrics:
+            row["ssim"] = ssim(image, ref)
+        if "delta_e" in study.metrics:
+            row["delta_e"] = delta_e(image, ref, m)
+        if moving is not None:
+            seq = [_frame(mv[1], mv[0], tex, fspec, mv[2]) for mv in moving]
+            row["flicker"] = flicker(seq, [mv[3] for mv in moving], common)
+        lod = diag.get("lod", diag.get("lod_u"))
+        row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
+        tx = diag.get("texels")
+        row["texels_per_pixel"] = float(np.mean(tx)) if tx is not None and len(tx) else (1.0 if fspec.name == "point" else 4.0 if fspec.name == "bilinear" else float("nan"))
+        row["storage_bytes"] = _storage(fspec.name, tex, fspec.options)
+        row["storage_ratio"] = row["storage_bytes"] / tex.nbytes
+        row["time_raster_s"] = t_raster
+        row["time_shade_s"] = best
+        row["time_reference_s"] = t_ref
+        row["time_frame_s"] = t_raster + best
+        row.update({f"env_{k}": v for k, v in environment().items()})
+        if frames_dir is not None:
+            from aliasing.texture import write_image
+
+            write_image(frames_dir / f"{cell_key(study, scenario, fspec)}.png", image)
+        rows.append(row)
+    return rows

@@ -1,0 +1,202 @@
+"""Running a study: content-hashed cells cached on disk, local processes or a Dask cluster.
+
+Layout of a results directory::
+
+    RESULTS/
+      study.json         the study as run (axes, filters, tolerances)
+      cells/KEY.json     one finished cell each, written atomically (temporary file, then rename)
+      results.csv        the tidy table, one row per cell (rebuilt from cells/ at the end)
+      results.parquet
+      frames/KEY.png     optional frames (metrics.save_frames = true)
+      .lock              held while a study writes here
+
+A re-run computes only the cells whose key is missing; a run killed at any point loses at most the
+scenarios in flight, and the next run resumes from the cells on disk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import json
+import os
+import sys
+import tempfile
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+
+from aliasing.errors import AliasingError
+from aliasing.study.cells import cell_key, run_scenario
+
+__all__ = ["run_study", "write_atomic", "load_results", "ResultsError"]
+
+
+class ResultsError(AliasingError, OSError):
+    """The results directory cannot be used (read-only, locked by another study, corrupt)."""
+
+
+def write_atomic(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _prepare(out: Path):
+    try:
+        (out / "cells").mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-test"
+        probe.write_text("ok")
+        probe.unlink()
+    except OSError as e:
+        raise ResultsError(f"results directory {str(out)!r} is not writable ({e.strerror}); choose another -o/--output") from None
+    lock = open(out / ".lock", "w")
+    try:
+        fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        lock.close()
+        raise ResultsError(f"results directory {str(out)!r} is in use by another study (its .lock is held); wait or use another -o") from None
+    return lock
+
+
+def _study_json(study) -> str:
+    d = dataclasses.asdict(study)
+    d["filters"] = [{"name": f.name, "label": f.label, "options": dataclasses.asdict(f.options)} for f in study.filters]
+    return json.dumps(d, indent=2, sort_keys=True, default=float)
+
+
+def _task(study, scenario, filters, frames_dir):
+    """What a worker runs: one scenario's missing cells. Returns [(key, row)]."""
+    rows = run_scenario(study, scenario, filters, frames_dir=frames_dir)
+    return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)]
+
+
+def _init_worker(threads: int):
+    import numba
+
+    numba.set_num_threads(max(1, threads))
+
+
+def _json_row(row: dict) -> str:
+    def conv(v):
+        if isinstance(v, (np.floating, float)):
+            v = float(v)
+            return v if np.isfinite(v) else str(v)
+        if isinstance(v, np.integer):
+            return int(v)
+        return v
+
+    return json.dumps({k: conv(v) for k, v in row.items()}, sort_keys=True)
+
+
+def run_study(study, out, *, workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> "pandas.DataFrame":
+    """Run the study's missing cells into ``out`` and return the full results table.
+
+    ``workers``: local processes (default: all cores); ``scheduler``: a Dask scheduler address
+    (``tcp://HOST:PORT``) to run the scenarios on that cluster instead.
+    """
+    from tqdm import tqdm
+
+    out = Path(out)
+    lock = _prepare(out)
+    try:
+        write_atomic(out / "study.json", _study_json(study))
+        frames_dir = None
+        if study.save_frames:
+            frames_dir = out / "frames"
+            frames_dir.mkdir(exist_ok=True)
+        tasks = []
+        all_keys = []
+        for scenario in study.scenarios():
+            missing = []
+            for f in study.filters:
+                key = cell_key(study, scenario, f)
+                all_keys.append(key)
+                if not (out / "cells" / f"{key}.json").exists():
+                    missing.append(f)
+            if missing:
+                tasks.append((scenario, missing))
+        n_cells = sum(len(m) for _, m in tasks)
+        bar = tqdm(total=n_cells, desc=f"study {study.name}", unit="cell", disable=not progress, file=sys.stderr)
+
+        def done(results):
+            for key, row in results:
+                write_atomic(out / "cells" / f"{key}.json", _json_row(row))
+            bar.update(len(results))
+
+        if tasks and scheduler:
+            from dask.distributed import Client, as_completed as dask_completed
+
+            with Client(scheduler) as client:
+                futures = [client.submit(_task, study, s, f, frames_dir, pure=False) for s, f in tasks]
+                for fut in dask_completed(futures):
+                    done(fut.result())
+        elif tasks:
+            n = workers or os.cpu_count() or 1
+            n = max(1, min(n, len(tasks)))
+            if n == 1:
+                for s, f in tasks:
+                    done(_task(study, s, f, frames_dir))
+            else:
+                ctx = get_context("spawn")  # numba's threads do not survive fork
+                with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=((os.cpu_count() or 1) // n,)) as pool:
+                    futures = [pool.submit(_task, study, s, f, frames_dir) for s, f in tasks]
+                    for fut in as_completed(futures):
+                        done(fut.result())
+        bar.close()
+        table = _table(out, all_keys)
+        return table
+    finally:
+        fcntl.flock(lock, fcntl.LOCK_UN)
+        lock.close()
+
+
+def _table(out: Path, keys) -> "pandas.DataFrame":
+    import pandas as pd
+
+    rows = []
+    for key in keys:
+        p = out / "cells" / f"{key}.json"
+        try:
+            row = json.loads(p.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ResultsError(f"cell file {str(p)!r} is unreadable ({e}); delete it and re-run to recompute it") from None
+        row["cell"] = key
+        rows.append(row)
+    df = pd.DataFrame(rows)
+    for col in df.columns:
+        if df[col].dtype == object:
+            vals = df[col].map(lambda v: float(v) if v in ("inf", "-inf", "nan") else v)
+            if all(isinstance(v, (int, float)) for v in vals):
+                df[col] = vals.astype(float)
+    write_atomic(out / "results.csv", df.to_csv(index=False))
+    fd, tmp = tempfile.mkstemp(prefix=".results.", suffix=".parquet", dir=str(out))
+    os.close(fd)
+    try:
+        df.to_parquet(tmp, index=False)
+        os.replace(tmp, out / "results.parquet")
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return df
+
+
+def load_results(path) -> "pandas.DataFrame":
+    """A results table from a results directory (its results.csv) or a CSV file."""
+    import pandas as pd
+
+    p = Path(path)
+    csv = p / "results.csv" if p.is_dir() else p
+    if not csv.is_file():
+        raise ResultsError(f"no results table at {str(csv)!r}; run `aliasing study STUDY.toml -o {p}` first")
+    return pd.read_csv(csv)
