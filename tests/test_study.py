@@ -1,0 +1,148 @@
+"""The study harness: spec validation, cells, cache and resume, Dask, tables, regression, Pareto."""
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from aliasing.cli import main
+from aliasing.study.analysis import check_regression, fit_exponent, pareto_front
+from aliasing.study.runner import ResultsError, load_results, run_study
+from aliasing.study.spec import StudyError, load_study, parse_study
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _small(**axes):
+    data = {
+        "axes": {"distance": [3.0], "obliquity": [0.0, 70.0], "texture_size": [64], "checks": [8], "resolution": [32], **axes},
+        "filters": [{"name": "point"}, {"name": "trilinear"}, {"name": "ewa"}, {"name": "reference"}],
+        "metrics": {"compute": ["aliasing_error", "blur", "rmse", "flicker"], "repeats": 1, "flicker_frames": 2},
+    }
+    return parse_study(data, name="small")
+
+
+def _numbers(df):
+    return df.drop(columns=[c for c in df.columns if c.startswith("time_") or c.startswith("env_")]).sort_values(["obliquity", "distance", "filter"]).reset_index(drop=True)
+
+
+def test_study_spec_errors():
+    with pytest.raises(StudyError, match=r"axes.obliqity is not a known axis \(did you mean 'obliquity'\?\)"):
+        parse_study({"axes": {"obliqity": [1]}})
+    with pytest.raises(StudyError, match=r"axes.obliquity must be degrees in \[0, 90\]"):
+        parse_study({"axes": {"obliquity": [95]}})
+    with pytest.raises(StudyError, match=r"filters\[0\].name must be one of .*did you mean 'trilinear'"):
+        parse_study({"filters": [{"name": "trilinaer"}]})
+    with pytest.raises(StudyError, match=r"metrics.compute names an unknown metric 'blurr'"):
+        parse_study({"metrics": {"compute": ["blurr"]}})
+    with pytest.raises(StudyError, match="geometric"):
+        parse_study({"axes": {"distance": {"geometric": [0, 4, 3]}}})
+    s = parse_study({"axes": {"distance": {"geometric": [1, 64, 7]}}})
+    np.testing.assert_allclose(s.axes["distance"], [1, 2, 4, 8, 16, 32, 64])
+
+
+def test_shipped_studies_parse():
+    for name in ("default", "full", "ci_small"):
+        s = load_study(ROOT / "studies" / f"{name}.toml")
+        assert s.scenarios()
+    default = load_study(ROOT / "studies" / "default.toml")
+    from aliasing.render import METHODS
+
+    assert {f.name for f in default.filters} == set(METHODS)  # covers every filter
+    assert max(default.axes["obliquity"]) >= 85
+
+
+def test_cache_resume_and_identical_rows(tmp_path):
+    study = _small()
+    out = tmp_path / "r"
+    first = run_study(study, out, workers=1, progress=False)
+    assert len(first) == 2 * 4 and set(first["filter"]) == {"point", "trilinear", "ewa", "reference"}
+    cells = sorted((out / "cells").glob("*.json"))
+    assert len(cells) == 8 and (out / "results.parquet").exists()
+    stamp = {p: p.stat().st_mtime_ns for p in cells}
+    again = run_study(study, out, workers=1, progress=False)  # nothing to compute
+    assert {p: p.stat().st_mtime_ns for p in cells} == stamp
+    # an interrupted run: some cells lost; the resumed run recomputes exactly those, bit-identical
+    for p in cells[::3]:
+        p.unlink()
+    resumed = run_study(study, out, workers=1, progress=False)
+    pd.testing.assert_frame_equal(_numbers(resumed), _numbers(first))
+    pd.testing.assert_frame_equal(_numbers(again), _numbers(first))
+    # the reference row has zero error, point sampling the most at 70 degrees
+    far = first[first.obliquity == 70.0].set_index("filter")
+    assert far.loc["reference", "rmse"] == 0.0
+    assert far.loc["point", "aliasing_error"] > far.loc["trilinear", "aliasing_error"]
+    assert far.loc["point", "flicker"] > far.loc["trilinear", "flicker"]
+
+
+def test_lod_is_non_decreasing_with_distance(tmp_path):
+    study = _small(distance=[2.0, 4.0, 8.0, 16.0], obliquity=[60.0])
+    df = run_study(study, tmp_path / "d", workers=1, progress=False)
+    lod = df[df["filter"] == "trilinear"].sort_values("distance")["mean_lod"].to_numpy()
+    assert np.all(np.diff(lod) >= 0) and lod[-1] > lod[0]
+
+
+def test_dask_local_cluster_equals_the_local_run(tmp_path):
+    from dask.distributed import LocalCluster
+
+    study = _small()
+    local = run_study(study, tmp_path / "local", workers=1, progress=False)
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
+        remote = run_study(study, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
+    pd.testing.assert_frame_equal(_numbers(remote), _numbers(local))
+
+
+def test_parallel_processes_equal_serial(tmp_path):
+    study = _small()
+    serial = run_study(study, tmp_path / "s", workers=1, progress=False)
+    parallel = run_study(study, tmp_path / "p", workers=2, progress=False)
+    pd.testing.assert_frame_equal(_numbers(parallel), _numbers(serial))
+
+
+def test_results_directory_errors(tmp_path):
+    (tmp_path / "a_file").write_text("not a directory")
+    with pytest.raises(ResultsError, match="not writable"):
+        run_study(_small(), tmp_path / "a_file" / "r", workers=1, progress=False)
+    with pytest.raises(ResultsError, match="no results table"):
+        load_results(tmp_path / "missing")
+
+
+def test_two_studies_cannot_write_the_same_directory(tmp_path):
+    import fcntl
+
+    out = tmp_path / "shared"
+    (out / "cells").mkdir(parents=True)
+    with open(out / ".lock", "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        with pytest.raises(ResultsError, match="in use by another study"):
+            run_study(_small(), out, workers=1, progress=False)
+
+
+def test_check_names_each_metric_and_cell_that_moved(tmp_path, capsys):
+    study = load_study(ROOT / "studies" / "ci_small.toml")
+    out = tmp_path / "ci"
+    run_study(study, out, workers=1, progress=False)
+    assert main(["check", str(out), "--baseline", str(out)]) == 0
+    moved = pd.read_csv(out / "results.csv")
+    moved.loc[moved["filter"] == "trilinear", "rmse"] += 0.01
+    moved.to_csv(tmp_path / "moved.csv", index=False)
+    assert main(["check", str(out), "--baseline", str(tmp_path / "moved.csv")]) == 1
+    err = capsys.readouterr().err
+    assert err.count("rmse moved from") == 2 and "filter=trilinear" in err and "obliquity=75.0" in err
+
+
+def test_ci_small_study_holds_the_committed_baseline(tmp_path):
+    """The regression guard: studies/ci_small.toml against studies/baselines/ci_small.csv
+    (written by `aliasing study studies/ci_small.toml` on 2026-12-13 and committed)."""
+    out = tmp_path / "ci"
+    assert main(["study", str(ROOT / "studies" / "ci_small.toml"), "-o", str(out), "--workers", "1", "-q"]) == 0
+    assert main(["check", str(out), "--baseline", str(ROOT / "studies" / "baselines" / "ci_small.csv")]) == 0
+
+
+def test_pareto_front_and_exponent():
+    err = np.array([0.5, 0.1, 0.3, 0.1, 0.05])
+    t = np.array([1.0, 2.0, 1.5, 3.0, 10.0])
+    assert pareto_front(err, t).tolist() == [0, 2, 1, 4]
+    x = np.array([128, 256, 512, 1024])
+    assert fit_exponent(x, 3e-7 * x**2.0) == pytest.approx(2.0)
