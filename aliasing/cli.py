@@ -52,7 +52,7 @@ def _render(args) -> int:
 
 
 def _study(args) -> int:
-    from aliasing.study.analysis import pareto_table
+    from aliasing.study.analysis import cost_growth, pareto_table
     from aliasing.study.runner import run_study
     from aliasing.study.spec import load_study
 
@@ -70,6 +70,12 @@ def _study(args) -> int:
     print("filters on the Pareto front of RMS error against shading time (scenarios):", file=sys.stderr)
     for name, n in summary.items():
         print(f"  {name:16s} {n}", file=sys.stderr)
+    for axis in ("resolution", "texture_size"):
+        growth = cost_growth(df, axis)
+        if growth:
+            print(f"cost growth: frame time ~ {axis}^p, fitted p per filter:", file=sys.stderr)
+            for name, p in sorted(growth.items(), key=lambda kv: kv[1]):
+                print(f"  {name:16s} p = {p:.2f}", file=sys.stderr)
     return 0
 
 

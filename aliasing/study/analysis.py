@@ -9,7 +9,7 @@ import numpy as np
 
 from aliasing.study.spec import AXES
 
-__all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "DEFAULT_TOLERANCE"]
+__all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "cost_growth", "DEFAULT_TOLERANCE"]
 
 #: Tolerance for a metric the study file names none for (absolute).
 DEFAULT_TOLERANCE = 1e-9
@@ -80,3 +80,19 @@ def load_tolerances(results_dir) -> dict:
     if not p.is_file():
         return {}
     return json.loads(p.read_text()).get("tolerances", {})
+
+
+def cost_growth(df, axis: str, time: str = "time_frame_s") -> dict:
+    """Per filter, the exponent p of time ~ axis^p fitted over the axis' values, the other axes
+    held at their smallest values; {} when the axis has a single value."""
+    if axis not in df.columns or df[axis].nunique() < 2:
+        return {}
+    sel = df["method"] != "reference"
+    for other in AXES:
+        if other != axis and other in df.columns:
+            sel &= df[other] == df[other].min()
+    out = {}
+    for name, g in df[sel].groupby("filter"):
+        m = g.groupby(axis)[time].mean()
+        out[name] = fit_exponent(m.index.to_numpy(float), m.to_numpy(float))
+    return out

@@ -25,7 +25,7 @@ from aliasing.texture.sat import SummedAreaTable
 __all__ = ["cell_key", "run_scenario", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 1
+CACHE_VERSION = 2
 
 
 def environment() -> dict:
@@ -69,7 +69,6 @@ def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
     if fspec.name == "reference":
         return reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
     if diagnostics is not None and fspec.name not in ("point", "bilinear"):
-        idx = frags.pixel_indices()
         get_filter(fspec.name)(tex, frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height),
                                options=fspec.options, diagnostics=diagnostics)
     return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam)
@@ -84,9 +83,12 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None) -> li
     mesh = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
                          obliquity=scenario["obliquity"], rotation=scenario["rotation"])
     meshes = [mesh]
-    t0 = time.perf_counter()
     frags = rasterize(meshes, cam)
-    t_raster = time.perf_counter() - t0
+    t_raster = np.inf
+    for _ in range(study.repeats):  # best of repeats, like the shading stage
+        t0 = time.perf_counter()
+        rasterize(meshes, cam)
+        t_raster = min(t_raster, time.perf_counter() - t0)
     t0 = time.perf_counter()
     ref = reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
     t_ref = time.perf_counter() - t0
