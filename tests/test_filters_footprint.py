@@ -159,3 +159,18 @@ def test_diagnostics_are_reported():
     diag = {}
     get_filter("aniso")(tex, uv, jac, diagnostics=diag)
     assert diag["probes"].max() > 1 and np.all(diag["probes"] <= 16)
+
+
+def test_no_seam_across_level_boundaries():
+    """Trilinear is continuous in lambda: crossing an integer level changes the result by no more
+    than the blend weight's step (here 2e-6 of a level) allows; mip_nearest jumps there."""
+    rng = np.random.default_rng(9)
+    tex = Texture(rng.random((64, 64, 1)))
+    uv = rng.random((400, 2))
+    for k in (1, 2, 3):
+        lo = get_filter("trilinear")(tex, uv, _iso(2.0 ** (k - 1e-6), 400))
+        hi = get_filter("trilinear")(tex, uv, _iso(2.0 ** (k + 1e-6), 400))
+        assert np.abs(hi - lo).max() < 1e-5
+    lo = get_filter("mip_nearest")(tex, uv, _iso(2.0 ** (1.5 - 1e-6), 400))
+    hi = get_filter("mip_nearest")(tex, uv, _iso(2.0 ** (1.5 + 1e-6), 400))
+    assert np.abs(hi - lo).max() > 0.05

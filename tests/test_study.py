@@ -67,8 +67,8 @@ def test_cache_resume_and_identical_rows(tmp_path):
     for p in cells[::3]:
         p.unlink()
     resumed = run_study(study, out, workers=1, progress=False)
-    pd.testing.assert_frame_equal(_numbers(resumed), _numbers(first))
-    pd.testing.assert_frame_equal(_numbers(again), _numbers(first))
+    pd.testing.assert_frame_equal(_numbers(resumed), _numbers(first), check_exact=True)
+    pd.testing.assert_frame_equal(_numbers(again), _numbers(first), check_exact=True)
     # the reference row has zero error, point sampling the most at 70 degrees
     far = first[first.obliquity == 70.0].set_index("filter")
     assert far.loc["reference", "rmse"] == 0.0
@@ -90,14 +90,14 @@ def test_dask_local_cluster_equals_the_local_run(tmp_path):
     local = run_study(study, tmp_path / "local", workers=1, progress=False)
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=False, dashboard_address=None) as cluster:
         remote = run_study(study, tmp_path / "dask", scheduler=cluster.scheduler_address, progress=False)
-    pd.testing.assert_frame_equal(_numbers(remote), _numbers(local))
+    pd.testing.assert_frame_equal(_numbers(remote), _numbers(local), check_exact=True)
 
 
 def test_parallel_processes_equal_serial(tmp_path):
     study = _small()
     serial = run_study(study, tmp_path / "s", workers=1, progress=False)
     parallel = run_study(study, tmp_path / "p", workers=2, progress=False)
-    pd.testing.assert_frame_equal(_numbers(parallel), _numbers(serial))
+    pd.testing.assert_frame_equal(_numbers(parallel), _numbers(serial), check_exact=True)
 
 
 def test_results_directory_errors(tmp_path):
