@@ -70,12 +70,26 @@ def _study(args) -> int:
     print("filters on the Pareto front of RMS error against shading time (scenarios):", file=sys.stderr)
     for name, n in summary.items():
         print(f"  {name:16s} {n}", file=sys.stderr)
+    if args.report:
+        from aliasing.report import write_report
+
+        write_report(out, args.report)
+        print(f"report -> {args.report}", file=sys.stderr)
     for axis in ("resolution", "texture_size"):
         growth = cost_growth(df, axis)
         if growth:
             print(f"cost growth: frame time ~ {axis}^p, fitted p per filter:", file=sys.stderr)
             for name, p in sorted(growth.items(), key=lambda kv: kv[1]):
                 print(f"  {name:16s} p = {p:.2f}", file=sys.stderr)
+    return 0
+
+
+def _report(args) -> int:
+    from aliasing.report import write_report
+
+    t0 = time.perf_counter()
+    out = write_report(args.results, args.output)
+    print(f"report -> {out} ({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0
 
 
@@ -111,8 +125,13 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("-o", "--output", help="results directory (default results/STUDY_NAME)")
     st.add_argument("--workers", type=int, help="local processes (default: all cores)")
     st.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT to run the cells on a cluster")
+    st.add_argument("--report", help="also write the HTML report, e.g. reports/default.html")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     st.set_defaults(func=_study)
+    rp = sub.add_parser("report", help="write the self-contained HTML report of a results directory")
+    rp.add_argument("results", help="results directory written by `aliasing study`")
+    rp.add_argument("-o", "--output", required=True, help="the .html file to write (figures go beside it)")
+    rp.set_defaults(func=_report)
     ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
     ch.add_argument("results", help="results directory (or results.csv)")
     ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")

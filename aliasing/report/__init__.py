@@ -1,0 +1,175 @@
+"""Self-contained HTML comparison reports of a study's results (Jinja2 + matplotlib).
+
+`write_report(results_dir, out_html)` reads ``results.csv`` and ``study.json``, draws every figure
+(also saved beside the page as PNG and SVG, in ``<name>_figures/``), renders the frames the image
+strips need for one representative scenario, and writes one HTML file with everything embedded
+(no network needed to view it).
+"""
+
+from __future__ import annotations
+
+import base64
+import importlib
+import inspect
+import json
+import re
+import time
+from pathlib import Path
+
+import numpy as np
+
+from aliasing.errors import AliasingError
+
+__all__ = ["write_report", "ReportError"]
+
+
+class ReportError(AliasingError, ValueError):
+    """A report cannot be written (no results, bad output path)."""
+
+
+def _doc_parts(module) -> dict:
+    """Summary, notes and references of a module docstring (numpydoc sections)."""
+    doc = inspect.getdoc(module) or ""
+    summary = doc.split("\n\n")[0].replace("\n", " ")
+    notes = re.search(r"Notes\n-----\n(.*?)(\n\w[\w ]*\n-{3,}|\Z)", doc, re.S)
+    refs = re.search(r"References\n----------\n(.*)", doc, re.S)
+    return {"summary": summary, "notes": notes.group(1).strip() if notes else "",
+            "references": [re.sub(r"^\.\. \[\d+\] ", "", r.strip()).replace("\n   ", " ") for r in re.split(r"\n(?=\.\. \[)", refs.group(1).strip())] if refs else []}
+
+
+def _scenario_frames(study, scenario, names):
+    """Frames, reference and diagnostics of one scenario at 256^2 for the strips and maps."""
+    from aliasing.camera import Camera
+    from aliasing.filters import FilterOptions, get_filter
+    from aliasing.geometry import checker_plane
+    from aliasing.raster import rasterize
+    from aliasing.reference import reference_image
+    from aliasing.render import shade
+    from aliasing.texture import checkerboard
+
+    sc = study["scene"]
+    cam = Camera(width=256, height=256, fov_y=sc["fov_y"], near=0.01, far=1000.0)
+    tex = checkerboard(int(scenario["texture_size"]), int(scenario["checks"]))
+    kw = dict(size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"], obliquity=scenario["obliquity"],
+              rotation=scenario["rotation"])
+    mesh = checker_plane(cam, **kw)
+    frags = rasterize([mesh], cam)
+    ref = reference_image(frags, [mesh], cam, [tex], (0.18, 0.18, 0.18))
+    frames = {n: shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam) for n in names}
+    uv, jac = frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height)
+    maps = {}
+    for n, key, title, cmap in (("trilinear", "lod", "trilinear LOD λ", "viridis"), ("rip", "lod_u", "RIP λ_u", "viridis"),
+                                ("rip", "lod_v", "RIP λ_v", "viridis"), ("aniso", "anisotropy", "anisotropy P_max/P_min (log2)", "cividis"),
+                                ("aniso", "probes", "aniso probes N", "cividis")):
+        d = {}
+        get_filter(n)(tex, uv, jac, options=FilterOptions(), diagnostics=d)
+        img = np.full(frags.shape, np.nan)
+        v = np.asarray(d[key], float)
+        img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if key == "anisotropy" else v
+        maps[title] = (img, cmap)
+    # perspective against affine interpolation, coarse and refined meshes
+    persp = {}
+    for label, interp, sub in (("perspective, 2 triangles", "perspective", 1), ("affine, 2 triangles", "affine", 1),
+                               ("affine, 8x8 quads", "affine", 8), ("affine, 32x32 quads", "affine", 32)):
+        # a plane wholly in front of the eye (depth 1.3 to 10.7: ratio 8), so no near-plane cut
+        m2 = checker_plane(cam, size=10.0, repeats=5.0, distance=6.0, obliquity=70.0, rotation=0.0, subdivisions=sub)
+        f2 = rasterize([m2], cam, interp)
+        persp[label] = shade(f2, [tex], "trilinear", FilterOptions(), (0.18, 0.18, 0.18), meshes=[m2], camera=cam)
+    # linear-light against encoded-space MIP averaging, on an sRGB black/white checker
+    srgb = checkerboard(int(scenario["texture_size"]), int(scenario["checks"]), encoding="srgb")
+    abl = {}
+    far = frags.mask.copy()
+    rows = np.nonzero(frags.mask.any(axis=1))[0]
+    far[rows[min(len(rows) - 1, 12)]:] = False
+    for label, lin in (("averaged in linear light", True), ("averaged in sRGB-encoded values", False)):
+        img = shade(frags, [srgb], "trilinear", FilterOptions(linear_light=lin), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam)
+        abl[f"{label}\nfar rows: {img[far][:, 0].mean():.3f} linear"] = img
+    return frames, ref, frags.mask, maps, persp, abl
+
+
+def _img(png: bytes) -> str:
+    return "data:image/png;base64," + base64.b64encode(png).decode()
+
+
+def write_report(results_dir, out_html) -> Path:
+    """Write the HTML report of ``results_dir`` to ``out_html`` (figures beside it)."""
+    import jinja2
+
+    from aliasing.report import figures as F
+    from aliasing.study.analysis import pareto_table
+    from aliasing.study.runner import load_results, write_atomic
+
+    t0 = time.perf_counter()
+    results_dir, out = Path(results_dir), Path(out_html)
+    if out.suffix.lower() != ".html":
+        raise ReportError(f"-o/--output must be an .html file, got {str(out)!r}")
+    df = load_results(results_dir)
+    sp = results_dir / "study.json"
+    if not sp.is_file():
+        raise ReportError(f"{str(sp)!r} is missing: {results_dir} is not a study's results directory")
+    study = json.loads(sp.read_text())
+    out.parent.mkdir(parents=True, exist_ok=True)
+    figdir = out.parent / f"{out.stem}_figures"
+    figdir.mkdir(exist_ok=True)
+    F.style()
+    figs = {}
+
+    def add(key, fig, caption):
+        figs[key] = {"src": _img(F.save(fig, figdir / key)), "caption": caption, "file": f"{figdir.name}/{key}.png"}
+
+    add("error_vs_distance", F.error_vs_distance(df), "Aliasing error against viewing distance, one panel per obliquity.")
+    add("heat_aliasing", F.heatmaps(df, "aliasing_error", "viridis"), "Aliasing error over distance x obliquity, per filter (shared scale).")
+    add("heat_blur", F.heatmaps(df, "blur", "PuOr_r", centred=True), "Blur over distance x obliquity (0: as sharp as the reference; below 0: extra, aliased detail).")
+    add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other.")
+    add("accuracy_vs_time", F.accuracy_vs_time(df), "RMS error against shading time; the dashed line joins the filters on the Pareto front of the means.")
+    add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
+
+    names = [n for n in F._filters(df) if n != "reference"]
+    methods = dict(zip(df["filter"], df["method"]))
+    scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
+    cand = df[(df["method"] != "reference")].copy()
+    worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
+    scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
+    frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99))
+    rows = np.nonzero(mask.any(axis=1))[0]
+    r0 = int(rows[0]) if len(rows) else 0
+    crop = ((r0, min(256, r0 + 96)), (80, 176))
+    add("strip", F.image_strip(frames, ref, crop), f"The same crop across filters and the reference, and each frame minus the reference (scenario {scenario}).")
+    add("maps", F.maps_figure(maps), "Per-pixel diagnostics of the same scenario: levels of detail, anisotropy, probe counts.")
+    add("perspective", F.pair_figure(persp, "perspective-correct against affine interpolation (mesh refinement helps)"),
+        "Affine (screen-space) interpolation distorts the texture; refining the mesh reduces the depth range per triangle and the distortion.")
+    add("ablation", F.pair_figure(abl, "MIP levels averaged in linear light against encoded values (sRGB checker)"),
+        "Averaging sRGB-encoded values darkens the far field: a black/white checker should average to 0.5 linear (188 in 8-bit sRGB), not 0.214 (128).")
+
+    # summary: per obliquity, the best filter by aliasing error, by blur and the fastest adequate one
+    summary = []
+    for o, g in cand.groupby("obliquity"):
+        m = g.groupby("filter")[["aliasing_error", "blur", "rmse", "time_shade_s"]].mean()
+        ok = m[m["rmse"] <= m["rmse"].min() * 1.5]
+        summary.append({"obliquity": f"{o:g}°", "aliasing": m["aliasing_error"].idxmin(), "blur": m["blur"].abs().idxmin(),
+                        "rmse": m["rmse"].idxmin(), "fast": ok["time_shade_s"].idxmin()})
+    table = (cand.groupby("filter")[[c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flicker", "mean_lod", "texels_per_pixel",
+                                                    "storage_ratio", "time_shade_s") if c in cand.columns]].mean().reindex(names))
+    front = pareto_table(df)
+    on_front = front[front["on_front"]].groupby("filter").size().reindex(names).fillna(0).astype(int)
+    from aliasing import filters as filters_pkg
+    from aliasing import metrics as metrics_mod
+
+    filter_notes = []
+    for n in sorted({methods[x] for x in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99):
+        mod = importlib.import_module(f"aliasing.filters.{n}")
+        filter_notes.append({"name": n, **_doc_parts(mod)})
+    ref_mod = importlib.import_module("aliasing.reference")
+    env = {k[4:]: v for k, v in df.iloc[0].items() if k.startswith("env_")} if len(df) else {}
+    import matplotlib
+    import pandas
+
+    env.update(matplotlib=matplotlib.__version__, pandas=pandas.__version__, jinja2=jinja2.__version__)
+    loader = jinja2.Environment(loader=jinja2.PackageLoader("aliasing.report", "templates"), autoescape=jinja2.select_autoescape(["html"]))
+    html = loader.get_template("report.html.j2").render(
+        title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary,
+        table=table.reset_index().to_dict("records"), on_front=on_front.to_dict(), metrics_doc=inspect.getdoc(metrics_mod),
+        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), env=env, scenario=scenario,
+        generated=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), build_s=f"{time.perf_counter() - t0:.1f}")
+    write_atomic(out, html)
+    return out
