@@ -7,16 +7,21 @@ surface through the exact projective map of the pixel-centre triangle's plane
 checks when the texture knows them (`Texture.analytic`), else its texels (box reconstruction) --
 and wrapped by the texture's wrap mode.
 
-Method (semi-analytic): the square is cut into horizontal sub-scanlines at stratified heights
-y_k = r + (k + 1/2) / K, with K = samples x max(1, ceil(rho_y)), rho_y the number of cell
-boundaries the footprint crosses per pixel height (|d(u n_u)/dy| + |d(v n_v)/dy| at the centre,
-at most `MAX_ROWS`): ``samples`` sub-scanlines per cell row, so pixels that span many checks
-vertically (towards the horizon) are not undersampled by the reference itself. Along one sub-scanline u(x) = U(x) / W(x) and v(x) are
+Method (exact): along a horizontal sub-scanline at height y, u(x) = U(x) / W(x) and v(x) are
 projective, hence monotone, so the x where u crosses a cell boundary i / n_u (and v one of j / n_v)
 are found in closed form, x = (g b_W - b_U) / (a_U - g a_W); between consecutive crossings the
-pattern is constant. Each sub-scanline is therefore integrated exactly; the only error is the
-midpoint rule across the sub-scanlines, O(1 / samples) where a cell edge crosses the pixel at a
-shallow angle and O(1 / samples^2) elsewhere. `reference_error` measures it against a denser run.
+pattern is constant, so each sub-scanline's integral is exact. Cell boundaries are straight lines
+in screen space (a projective map keeps lines), so between the y breakpoints -- where a boundary
+line crosses the pixel's left or right side, and the cell corners inside the pixel (mapped back
+through M^-1) -- the scanline integral is linear in y: one sub-scanline at the middle of each piece
+integrates it exactly. The result is the exact box average, to rounding.
+
+Fallback (stratified): a pixel the exact method cannot treat (a corner past the far plane or the
+horizon, or more than `MAX_BREAKS` breakpoints) is integrated over K = samples x max(1,
+ceil(rho_y)) sub-scanlines at y_k = r + (k + 1/2) / K, rho_y the cell boundaries crossed per pixel
+height (at most `MAX_ROWS`); its error is O(1 / K) where a cell edge crosses the pixel nearly
+horizontally. ``method="stratified"`` uses it everywhere, to measure its convergence;
+`reference_error` compares a run against a denser one.
 
 The part of a pixel that sees the plane beyond the far plane or past the horizon is left out and
 the average taken over the rest; partial coverage at an object's outline is not modelled (the
@@ -37,8 +42,8 @@ from aliasing.texture.wrap import wrap_index
 
 __all__ = ["reference_image", "reference_error", "DEFAULT_SAMPLES", "MAX_CROSSINGS"]
 
-#: Sub-scanlines per pixel by default: within 1e-3 RMS of a 16x denser run on the example scene
-#: (measured by `tests/test_reference.py`).
+#: Sub-scanlines per cell row for the stratified fallback (the exact path needs none): the exact
+#: result is within 1e-3 RMS of a 1024-sample stratified run (`tests/test_reference.py`).
 DEFAULT_SAMPLES = 8
 MAX_CROSSINGS = 1 << 16
 #: Most cell rows per pixel the sub-scanline count adapts to (samples x this many sub-scanlines).
