@@ -35,6 +35,10 @@ def _render(args) -> int:
     t1 = time.perf_counter()
     if args.samples is not None and args.samples < 1:
         raise AliasingError(f"--samples must be >= 1, got {args.samples}")
+    if args.plan:
+        from aliasing.plan import make_plan
+
+        print(make_plan(scene, filter_name=args.filter), file=sys.stderr)
     frame = render(scene, filter_name=args.filter, interpolation=args.interp, reference_samples=args.samples)
     t2 = time.perf_counter()
     write_image(out, frame.image)
@@ -51,6 +55,18 @@ def _render(args) -> int:
     return 0
 
 
+def _plan(args) -> int:
+    from aliasing.plan import make_plan
+    from aliasing.render import check_method
+    from aliasing.scene import load_scene
+
+    if args.filter is not None:
+        check_method(args.filter)
+    scene = load_scene(args.scene)
+    print(make_plan(scene, filter_name=args.filter, diagnostics=args.diagnostics))
+    return 0
+
+
 def _study(args) -> int:
     from aliasing.study.analysis import cost_growth, pareto_table
     from aliasing.study.runner import run_study
@@ -62,6 +78,14 @@ def _study(args) -> int:
         raise AliasingError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
         raise AliasingError(f"--scheduler must be a Dask scheduler address like tcp://HOST:PORT, got {args.scheduler!r}")
+    if args.plan:
+        from aliasing.study.cells import scenario_scene
+        from aliasing.plan import make_plan
+
+        first = study.scenarios()[0]
+        print(f"plan of the first scenario {first}, per filter it changes only footprints and tables:", file=sys.stderr)
+        print(make_plan(scenario_scene(study, first), filter_name=study.filters[0].name, metrics=study.metrics,
+                        temporal_frames=study.flicker_frames), file=sys.stderr)
     t0 = time.perf_counter()
     df = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
     print(f"study {study.name}: {len(df)} cells in {time.perf_counter() - t0:.1f} s -> {out}/results.csv, results.parquet", file=sys.stderr)
@@ -119,7 +143,13 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--filter", help="texture filter, or 'reference' for the ground truth (overrides the scene's render.filter)")
     r.add_argument("--samples", type=int, help="sub-scanlines per pixel for --filter reference (default 8)")
     r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
+    r.add_argument("--plan", action="store_true", help="print the effect plan (what is computed and why) first")
     r.set_defaults(func=_render)
+    pl = sub.add_parser("plan", help="print which effects a scene needs, why, and their expected cost")
+    pl.add_argument("scene", help="scene file (TOML)")
+    pl.add_argument("--filter", help="filter to plan for (default: the scene's)")
+    pl.add_argument("--diagnostics", action="store_true", help="plan for per-pixel diagnostics too")
+    pl.set_defaults(func=_plan)
     st = sub.add_parser("study", help="run a sweep (TOML) and write its results table", description="Run a study: every scenario x filter, cached and resumable.")
     st.add_argument("study", help="study file, e.g. studies/default.toml")
     st.add_argument("-o", "--output", help="results directory (default results/STUDY_NAME)")
@@ -127,6 +157,7 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--scheduler", help="Dask scheduler address tcp://HOST:PORT to run the cells on a cluster")
     st.add_argument("--report", help="also write the HTML report, e.g. reports/default.html")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    st.add_argument("--plan", action="store_true", help="print the effect plan of the first scenario first")
     st.set_defaults(func=_study)
     rp = sub.add_parser("report", help="write the self-contained HTML report of a results directory")
     rp.add_argument("results", help="results directory written by `aliasing study`")

@@ -36,6 +36,8 @@ class Frame:
     fragments: Fragments
     filter: str
     timings: dict = field(default_factory=dict)
+    counters: dict = field(default_factory=dict)
+    plan: object = None
 
     @property
     def mask(self) -> np.ndarray:
@@ -75,25 +77,44 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     return image
 
 
-def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None) -> Frame:
+def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None,
+           plan=None) -> Frame:
     """Render a `Scene` with its render settings (``filter_name``/``interpolation`` override them).
 
     ``filter_name="reference"`` renders the ground truth (`aliasing.reference`) with
-    ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`).
+    ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`). The frame follows
+    ``plan`` (default: `aliasing.plan.make_plan` for this scene and filter; `Plan.full()` forces
+    every effect on) and reports its stage counters.
     """
+    from aliasing.plan import make_plan
     from aliasing.reference import DEFAULT_SAMPLES, reference_image
 
     settings = scene.render
     name = check_method(filter_name or settings.filter)  # unknown names fail before any work
+    plan = plan or make_plan(scene, filter_name=name)
     t0 = time.perf_counter()
     meshes = [o.mesh for o in scene.objects]
     textures = [scene.textures[o.texture] for o in scene.objects]
+    counters = {}
     frags = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
-                      jacobian=name not in FOOTPRINT_FREE and name != "reference", extras=False)
+                      jacobian=plan.on("footprints") or (name not in FOOTPRINT_FREE and name != "reference"), extras=False,
+                      perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters)
+    if plan.forced:  # the full path: every pyramid and table built, whether read or not
+        for t in textures:
+            t.mip(settings.options.linear_light).nbytes()
+            t.rip(settings.options.linear_light).nbytes()
+            from aliasing.filters.sat import table_for
+
+            table_for(t)
     t1 = time.perf_counter()
     if name == "reference":
         image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
+        counters["reference_pixels"] = int(frags.mask.sum())
     else:
         image = shade(frags, textures, name, settings.options, settings.background, meshes=meshes, camera=scene.camera)
+        counters["reference_pixels"] = 0
     t2 = time.perf_counter()
-    return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1})
+    counters["pyramid_levels"] = sum(len(p.built_keys()) for t in textures for k, p in t._pyramids.items() if k[0] == "mip")
+    counters["rip_levels"] = sum(len(p.built_keys()) for t in textures for k, p in t._pyramids.items() if k[0] == "rip")
+    counters["sat_tables"] = sum(1 for t in textures for k in t._pyramids if k[0] == "sat")
+    return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1}, counters, plan)

@@ -12,7 +12,7 @@ from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
 from aliasing.filters.lod import lod
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level"]
+__all__ = ["sample_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level"]
 
 
 @njit(cache=True, inline="always")
@@ -68,6 +68,14 @@ def _mip_kernel(buf, off, widths, heights, uv, lam, mode, border, nearest, out):
                 bilinear_in_level(buf, off, widths, heights, nc, d2, uv[k, 0], uv[k, 1], mode, border, out[k], f)
 
 
+def top_level(lam_max: float, q: int) -> int:
+    """The coarsest level a blend between floor(lambda) and floor(lambda) + 1 reads: none beyond
+    the base when nothing minifies (lambda <= 0)."""
+    if not lam_max > 0.0:
+        return 0
+    return min(q, int(math.floor(lam_max)) + 1)
+
+
 def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=None):
     """Shared body of `mip_nearest.sample` and `trilinear.sample`; returns (colours, lambda).
 
@@ -80,7 +88,7 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=Non
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
     lam = np.minimum(lod(jac, options), float(q))  # clamp to the coarsest level: finite
-    top = 0 if not len(lam) else (int(nearest_level(lam.max(), q)) if nearest else min(q, int(math.floor(max(lam.max(), 0.0))) + 1))
+    top = 0 if not len(lam) else (int(nearest_level(lam.max(), q)) if nearest else top_level(lam.max(), q))
     buf, off, widths, heights = pyr.packed(top)
     out = np.empty((len(uv), texture.channels))
     _mip_kernel(buf, off, widths, heights, uv, lam, texture.wrap_code, texture.border_linear, nearest, out)

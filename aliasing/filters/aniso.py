@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.filters._mip import bilinear_in_level, linear_levels
+from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions
 
@@ -131,7 +131,7 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     probes = np.empty(len(uv), dtype=np.int64)
     ratio = np.empty(len(uv))
     _aniso_lods(jac, rule, options.max_aniso, options.lod_bias, options.min_lod, options.max_lod, float(q), lam, probes, ratio)
-    top = 0 if not len(lam) else min(q, int(math.floor(max(lam.max(), 0.0))) + 1)
+    top = 0 if not len(lam) else top_level(lam.max(), q)
     buf, off, widths, heights = pyr.packed(top)  # only the levels this frame touches
     out = np.empty((len(uv), texture.channels))
     _aniso_kernel(buf, off, widths, heights, min(q, top), float(texture.width), float(texture.height), uv, jac,

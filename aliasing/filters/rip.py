@@ -31,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.filters._mip import bilinear_in_level, linear_levels
+from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
 
@@ -86,8 +86,8 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     pyr = texture.rip(options.linear_light)
     lam = rip_lods(texture, jac, options)
     qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1
-    top_i = 0 if not len(lam) else min(qu, int(math.floor(max(lam[:, 0].max(), 0.0))) + 1)
-    top_j = 0 if not len(lam) else min(qv, int(math.floor(max(lam[:, 1].max(), 0.0))) + 1)
+    top_i = 0 if not len(lam) else top_level(lam[:, 0].max(), qu)
+    top_j = 0 if not len(lam) else top_level(lam[:, 1].max(), qv)
     buf, off, widths, heights = pyr.packed(top_i, top_j)
     out = np.empty((len(uv), texture.channels))
     _rip_kernel(buf, off, widths, heights, top_j + 1, min(qu, top_i), min(qv, top_j), uv, lam, texture.wrap_code, texture.border_linear, out)

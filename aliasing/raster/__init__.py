@@ -15,7 +15,7 @@ from aliasing.errors import SceneError
 from aliasing.geometry.mesh import Mesh
 from aliasing.raster.clip import clip_triangles
 from aliasing.raster.fragments import Fragments
-from aliasing.raster.kernel import raster_kernel
+from aliasing.raster.kernel import BAND_ROWS, raster_kernel
 
 __all__ = ["rasterize", "Fragments", "INTERPOLATIONS", "GUARD_BAND_PX"]
 
@@ -26,7 +26,8 @@ INTERPOLATIONS = ("perspective", "affine")
 GUARD_BAND_PX = float(2**24)
 
 
-def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jacobian: bool = True, extras: bool = True) -> Fragments:
+def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jacobian: bool = True, extras: bool = True,
+              perspective_auto: bool = True, depth_test: bool = True, counters: dict | None = None) -> Fragments:
     """Rasterize one mesh or a sequence of meshes (object ids 0, 1, ...) seen by ``camera``.
 
     Parameters
@@ -40,6 +41,15 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         Compute ``Fragments.duv`` (else it is None): filters that ignore the footprint skip it.
     extras : bool
         Compute ``Fragments.z`` and ``Fragments.bary`` (else None).
+    perspective_auto : bool
+        Skip the perspective correction for triangles whose three depths are equal (it is the
+        identity there; rounding aside); False forces it everywhere.
+    depth_test : bool
+        Compare with the z-buffer; only safe to turn off when no two fragments overlap (the plan
+        decides). Triangles then simply write, last one wins.
+    counters : dict, optional
+        Receives the stage counters: ``triangles``, ``clipped_triangles``, ``perspective_pixels``,
+        ``depth_tests``, ``pixels_written``, ``jacobians``.
     """
     if interpolation not in INTERPOLATIONS:
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
@@ -47,10 +57,13 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         meshes = [meshes]
     planes = camera.clip_planes(GUARD_BAND_PX)
     all_pos, all_uv, all_tri, all_obj = [], [], [], []
+    n_in = 0
+    clip_stats = {}
     for obj, mesh in enumerate(meshes):
         pos, uv = mesh.corners()
         cam = camera.to_camera(pos.reshape(-1, 3)).reshape(-1, 3, 3)
-        cam, uv, src = clip_triangles(cam, uv, planes)
+        n_in += len(cam)
+        cam, uv, src = clip_triangles(cam, uv, planes, clip_stats)
         all_pos.append(cam)
         all_uv.append(uv)
         all_tri.append(src.astype(np.int32))
@@ -63,6 +76,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     duv_out = np.zeros((h, w, 2, 2) if jacobian else (1, 1, 2, 2))
     zcam = np.full((h, w) if extras else (1, 1), np.inf)
     bary_out = np.zeros((h, w, 3) if extras else (1, 1, 3))
+    counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
     if all_pos and sum(len(p) for p in all_pos):
         cam = np.ascontiguousarray(np.concatenate(all_pos))
         uv = np.ascontiguousarray(np.concatenate(all_uv))
@@ -72,8 +86,12 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
             np.ascontiguousarray(cam[..., 2]), uv,
             np.concatenate(all_tri), np.concatenate(all_obj),
             float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
-            jacobian, extras, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
+            jacobian, extras, perspective_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, counts,
         )
+    if counters is not None:
+        tot = counts.sum(axis=0)
+        counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
+                        pixels_written=int(tot[2]), jacobians=int(tot[2]) if jacobian else 0)
     return Fragments(
         mask=tri_out >= 0, depth=depth, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
         uv=uv_out, duv=duv_out if jacobian else None, bary=bary_out if extras else None,

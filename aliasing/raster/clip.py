@@ -40,7 +40,7 @@ def _clip_polygon(poly: list, plane: np.ndarray) -> list:
     return out
 
 
-def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray):
+def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray, stats: dict | None = None):
     """Clip triangles against half-spaces ``planes @ [x, y, z, 1] >= 0``.
 
     Parameters
@@ -53,6 +53,7 @@ def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray):
     -------
     cam_pos, uv : the surviving and cut triangles, (K, 3, 3) and (K, 3, 2)
     source : (K,) index of the input triangle each output triangle came from
+    stats : dict, optional; ``cut`` and ``dropped`` are incremented by the triangles cut or dropped
     """
     m = len(cam_pos)
     if m == 0:
@@ -62,6 +63,9 @@ def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray):
     keep = inside.all(axis=(1, 2))
     gone = (~inside).all(axis=1).any(axis=1)  # all three vertices outside one plane
     cut = ~keep & ~gone
+    if stats is not None:
+        stats["cut"] = stats.get("cut", 0) + int(cut.sum())
+        stats["dropped"] = stats.get("dropped", 0) + int(gone.sum())
     pos_out = [cam_pos[keep]]
     uv_out = [uv[keep]]
     src_out = [np.nonzero(keep)[0]]

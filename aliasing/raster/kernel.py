@@ -52,7 +52,7 @@ def _is_top_left(ax, ay, bx, by):
 @njit(cache=True, parallel=True)
 def raster_kernel(
     sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
-    depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out,
+    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, counts,
 ):
     """Rasterize T triangles given in pixel coordinates into preallocated buffers.
 
@@ -61,6 +61,10 @@ def raster_kernel(
     perspective : perspective camera (else orthographic: screen barycentrics are world ones)
     affine : interpolate uv with the screen barycentrics (the distortion the notes show)
     want_duv, want_extra : write ``duv_out`` / ``zcam`` and ``bary_out`` (else they may be dummies)
+    persp_auto : skip perspective correction for triangles of constant depth (it is the identity there)
+    depth_test : compare with the z-buffer (off when the plan knows nothing overlaps)
+    counts : (bands, 3) int64 instrumentation per band: pixels interpolated perspective-correctly,
+        depth tests made, pixels written
     Outputs (H, W, ...) : depth z' (inf where empty), camera z, triangle and object ids, uv,
     d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics.
     """
@@ -101,6 +105,7 @@ def raster_kernel(
             tl1 = _is_top_left(ea[4], ea[5], ea[6], ea[7])
             tl2 = _is_top_left(ea[8], ea[9], ea[10], ea[11])
             za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
+            persp_t = perspective and not (persp_auto and za == zb and zb == zc)
             # d(alpha'_i)/dx and /dy are constant over the triangle
             dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
             day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
@@ -143,16 +148,22 @@ def raster_kernel(
                     a1s = e1 / area
                     a2s = 1.0 - a0s - a1s
                     # (4) world-space barycentrics alpha (notes' formula) and depth
-                    if perspective:
+                    if persp_t:
                         a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                        counts[band, 0] += 1
                     else:
                         a0, a1 = a0s, a1s
                     a2 = 1.0 - a0 - a1
                     zz = a0 * za + a1 * zb + a2 * zc
                     zd = depth_from_z(zz, near, far)
                     # (5) z-buffer on z'
-                    if not (zd < depth[r, c]) or zd > far:
+                    if zd > far:
                         continue
+                    if depth_test:
+                        counts[band, 1] += 1
+                        if not (zd < depth[r, c]):
+                            continue
+                    counts[band, 2] += 1
                     depth[r, c] = zd
                     tri_out[r, c] = tri_ids[t]
                     obj_out[r, c] = obj_ids[t]
@@ -162,7 +173,7 @@ def raster_kernel(
                         bary_out[r, c, 1] = a1
                         bary_out[r, c, 2] = a2
                     # (6) uv and its exact Jacobian
-                    if affine or not perspective:
+                    if affine or not persp_t:
                         uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
                         uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
                         if not want_duv:

@@ -22,7 +22,7 @@ from aliasing.render import shade
 from aliasing.texture import checkerboard
 from aliasing.texture.sat import SummedAreaTable
 
-__all__ = ["cell_key", "run_scenario", "environment", "CACHE_VERSION"]
+__all__ = ["cell_key", "run_scenario", "scenario_scene", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
 CACHE_VERSION = 2
@@ -74,20 +74,42 @@ def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
     return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam)
 
 
-def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None) -> list[dict]:
-    """Rows (one per filter spec in ``filters``) for one scenario of ``study``."""
+def scenario_scene(study, scenario: dict):
+    """The `Scene` of one scenario: the study's camera, a checker texture and the checker plane."""
+    from aliasing.scene import Scene, SceneObject
+
     sc = study.scene
-    res = scenario["resolution"]
-    cam = _camera(sc, res)
+    cam = _camera(sc, scenario["resolution"])
     tex = checkerboard(scenario["texture_size"], scenario["checks"])
+    desc = {"type": "checker_plane", "size": sc["plane_size"], "repeats": sc["repeats"], "distance": scenario["distance"],
+            "obliquity": scenario["obliquity"], "rotation": scenario["rotation"]}
     mesh = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
                          obliquity=scenario["obliquity"], rotation=scenario["rotation"])
+    return Scene(cam, {"checker": tex}, [SceneObject(mesh, "checker", desc)])
+
+
+def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False) -> list[dict]:
+    """Rows (one per filter spec in ``filters``) for one scenario of ``study``.
+
+    The scenario follows the effect plan (`aliasing.plan`): a single plane needs no z-buffer,
+    constant-depth triangles no perspective correction, point and bilinear no Jacobian for
+    shading, and shifted frames are rendered only for the flicker metric. ``full=True`` forces
+    every effect on (the benchmark's baseline).
+    """
+    from aliasing.plan import Plan, make_plan
+
+    sc = study.scene
+    res = scenario["resolution"]
+    scene = scenario_scene(study, scenario)
+    cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
+    plan = Plan.full() if full else make_plan(scene, filter_name="trilinear", metrics=study.metrics, temporal_frames=study.flicker_frames)
+    raster_kw = dict(perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), extras=plan.forced)
     meshes = [mesh]
-    frags = rasterize(meshes, cam)
+    frags = rasterize(meshes, cam, **raster_kw)  # with the Jacobian: the masks and footprint filters need it
     t_raster = np.inf
     for _ in range(study.repeats):  # best of repeats, like the shading stage
         t0 = time.perf_counter()
-        rasterize(meshes, cam)
+        rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
     t0 = time.perf_counter()
     ref = reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
@@ -101,13 +123,13 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None) -> li
     # flicker: frames under sub-pixel motion, and the reference's
     shifts = [(0.0, 0.0)] + [((k * 0.37) % 1.0, (k * 0.61) % 1.0) for k in range(1, study.flicker_frames)]
     moving = None
-    if "flicker" in study.metrics:
+    if plan.on("temporal"):
         moving = []
         for s in shifts:
             c2 = _camera(sc, res, s, scenario["distance"])
             mesh2 = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
                                   obliquity=scenario["obliquity"], rotation=scenario["rotation"])
-            f2 = rasterize([mesh2], c2)
+            f2 = rasterize([mesh2], c2, **raster_kw)
             moving.append((c2, [mesh2], f2, reference_image(f2, [mesh2], c2, [tex], (0.0, 0.0, 0.0))))
         common = np.logical_and.reduce([mv[2].mask for mv in moving])
     rows = []
@@ -120,7 +142,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None) -> li
             _frame(meshes, cam, tex, fspec, frags)
             best = min(best, time.perf_counter() - t0)
         row = dict(scenario)
-        row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options),
+        row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
                    pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
         if "aliasing_error" in study.metrics:
             row["aliasing_error"] = aliasing_error(image, ref, under)

@@ -75,9 +75,9 @@ def _study_json(study) -> str:
     return json.dumps(d, indent=2, sort_keys=True, default=float)
 
 
-def _task(study, scenario, filters, frames_dir):
+def _task(study, scenario, filters, frames_dir, full=False):
     """What a worker runs: one scenario's missing cells. Returns [(key, row)]."""
-    rows = run_scenario(study, scenario, filters, frames_dir=frames_dir)
+    rows = run_scenario(study, scenario, filters, frames_dir=frames_dir, full=full)
     return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)]
 
 
@@ -99,11 +99,13 @@ def _json_row(row: dict) -> str:
     return json.dumps({k: conv(v) for k, v in row.items()}, sort_keys=True)
 
 
-def run_study(study, out, *, workers: int | None = None, scheduler: str | None = None, progress: bool = True) -> "pandas.DataFrame":
+def run_study(study, out, *, workers: int | None = None, scheduler: str | None = None, progress: bool = True,
+              full: bool = False) -> "pandas.DataFrame":
     """Run the study's missing cells into ``out`` and return the full results table.
 
     ``workers``: local processes (default: all cores); ``scheduler``: a Dask scheduler address
-    (``tcp://HOST:PORT``) to run the scenarios on that cluster instead.
+    (``tcp://HOST:PORT``) to run the scenarios on that cluster instead; ``full``: force every
+    effect on instead of following the plan (for the planner's benchmark).
     """
     from tqdm import tqdm
 
@@ -138,7 +140,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             from dask.distributed import Client, as_completed as dask_completed
 
             with Client(scheduler) as client:
-                futures = [client.submit(_task, study, s, f, frames_dir, pure=False) for s, f in tasks]
+                futures = [client.submit(_task, study, s, f, frames_dir, full, pure=False) for s, f in tasks]
                 for fut in dask_completed(futures):
                     done(fut.result())
         elif tasks:
@@ -146,11 +148,11 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             n = max(1, min(n, len(tasks)))
             if n == 1:
                 for s, f in tasks:
-                    done(_task(study, s, f, frames_dir))
+                    done(_task(study, s, f, frames_dir, full))
             else:
                 ctx = get_context("spawn")  # numba's threads do not survive fork
                 with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=((os.cpu_count() or 1) // n,)) as pool:
-                    futures = [pool.submit(_task, study, s, f, frames_dir) for s, f in tasks]
+                    futures = [pool.submit(_task, study, s, f, frames_dir, full) for s, f in tasks]
                     for fut in as_completed(futures):
                         done(fut.result())
         bar.close()
