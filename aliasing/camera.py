@@ -14,6 +14,7 @@ References
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -21,12 +22,38 @@ from numba import njit
 
 from aliasing.errors import CameraError
 
-__all__ = ["Camera", "PROJECTIONS", "depth_from_z"]
+__all__ = ["Camera", "PROJECTIONS", "depth_from_z", "check_frame_memory"]
 
 PROJECTIONS = ("perspective", "orthographic")
 
 #: Largest image side accepted; beyond this a frame's buffers would not fit in memory anyway.
 MAX_RESOLUTION = 16384
+#: Bytes per pixel of a frame's buffers at most (depth, ids, uv, Jacobian, barycentrics, camera z,
+#: the image and the gather/scatter copies): what `check_frame_memory` budgets for.
+BYTES_PER_PIXEL = 160
+
+
+def available_memory() -> int:
+    """Bytes of physical memory available now (Linux /proc/meminfo, else sysconf)."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def check_frame_memory(width: int, height: int, what: str = "camera.resolution") -> None:
+    """Refuse, before allocating, a frame whose buffers would not fit in the available memory."""
+    need = width * height * BYTES_PER_PIXEL
+    have = available_memory()
+    if need > 0.8 * have:
+        raise CameraError(
+            f"{what} {width}x{height} needs about {need / 2**30:.1f} GiB of frame buffers but only {have / 2**30:.1f} GiB "
+            f"of memory is available; lower {what}"
+        )
 
 
 @njit(cache=True)

@@ -38,7 +38,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aliasing.camera import PROJECTIONS, Camera
+from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing.errors import AliasingError, SceneError, suggest
 from aliasing.filters import FILTERS, FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid
@@ -171,6 +171,10 @@ def _camera(ctx: _Ctx, t: dict) -> Camera:
     if not all(1 <= x <= 16384 for x in res):
         ctx.fail("camera.resolution", f"must be between 1 and 16384 pixels per side, got {res}")
     projection = ctx.choice(t, "projection", "camera", PROJECTIONS, "perspective")
+    try:
+        check_frame_memory(res[0], res[1])
+    except AliasingError as e:
+        ctx.fail("", str(e))
     try:
         return Camera(
             position=ctx.vector(t, "position", "camera", 3, (0.0, 0.0, 0.0)),

@@ -124,7 +124,7 @@ def test_grazing_planes_every_footprint_filter(obliquity):
 @given(j=st.lists(st.floats(-1e4, 1e4), min_size=4, max_size=4), u=st.floats(-100, 100), v=st.floats(-100, 100),
        name=st.sampled_from(sorted(FILTERS)))
 def test_every_filter_stays_within_the_texel_range(j, u, v, name):
-    data = np.random.default_rng(23).random((8, 16, 1))
+    data = np.random.default_rng(23).random((8, 16, 1)).astype(np.float32)  # exactly the texels
     out = get_filter(name)(Texture(data), [[u, v]], np.array(j).reshape(1, 2, 2))[0, 0]
     assert data.min() - 1e-9 <= out <= data.max() + 1e-9
 

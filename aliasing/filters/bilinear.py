@@ -23,7 +23,7 @@ import math
 import numpy as np
 from numba import njit
 
-from aliasing.filters._common import PointFilter, texel
+from aliasing.filters._common import texel
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
 __all__ = ["sample", "lookup", "bilinear_setup", "bilinear_combine"]
@@ -60,8 +60,11 @@ def lookup(tex, u, v, mode, border, out):
         out[ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
 
 
-_FILTER = PointFilter(lookup)
-shade_pixels = _FILTER.shade_pixels
+def shade_pixels(texture, uv_image, idx, image):
+    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`) for this filter."""
+    from aliasing.filters import _fused
+
+    _fused.shade_pixels(_fused.BILINEAR, texture, uv_image, idx, image)
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -75,4 +78,6 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(t, [[0.5, 0.5]], None).ravel().tolist()   # halfway between the two texel centres
     [0.5]
     """
-    return _FILTER.sample(texture, uv, jacobian, options=options)
+    from aliasing.filters import _fused
+
+    return _fused.sample(_fused.BILINEAR, texture, uv, jacobian)

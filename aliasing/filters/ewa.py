@@ -6,7 +6,8 @@ The footprint's two axes are the Jacobian's columns in (s, t) = (u, v) units, ds
 dst1 = J e_y; the longer is the major axis. If minor * max_aniso < major the minor axis is scaled up
 to major / max_aniso (bounding the work); a minor axis of length 0 falls back to bilinear at the
 base level. The level is lambda = max(0, (L - 1) + log2(minor) + bias) (clamped), and the filter
-blends EWA at floor(lambda) and floor(lambda) + 1. Within a level of w x h texels, with the
+blends EWA at floor(lambda) and floor(lambda) + 1; at the coarsest level (the footprint covers
+the whole texture) the 1 x 1 level is returned, as pbrt does. Within a level of w x h texels, with the
 footprint in texel units, the implicit ellipse A s^2 + B s t + C t^2 < 1 uses
 
     A = dst0_t^2 + dst1_t^2 + 1,   B = -2 (dst0_s dst0_t + dst1_s dst1_t),   C = dst0_s^2 + dst1_s^2 + 1,
@@ -37,6 +38,7 @@ from aliasing.texture.wrap import wrap_index
 __all__ = ["sample", "ALPHA"]
 
 ALPHA = 2.0
+MAX_EXTENT = 2048.0
 
 
 @njit(cache=True, inline="always")
@@ -59,10 +61,14 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     inv_det = 1.0 / det
     u_sqrt = math.sqrt(max(det * C, 0.0))
     v_sqrt = math.sqrt(max(A * det, 0.0))
-    s0 = np.int64(math.ceil(ss - 2.0 * inv_det * u_sqrt))
-    s1 = np.int64(math.floor(ss + 2.0 * inv_det * u_sqrt))
-    t0 = np.int64(math.ceil(tt - 2.0 * inv_det * v_sqrt))
-    t1 = np.int64(math.floor(tt + 2.0 * inv_det * v_sqrt))
+    # the ellipse's bounding box, at most MAX_EXTENT texels across (only reachable with a huge
+    # max_aniso: the level choice keeps the minor axis near one texel)
+    ru = min(2.0 * inv_det * u_sqrt, MAX_EXTENT)
+    rv = min(2.0 * inv_det * v_sqrt, MAX_EXTENT)
+    s0 = np.int64(math.ceil(ss - ru))
+    s1 = np.int64(math.floor(ss + ru))
+    t0 = np.int64(math.ceil(tt - rv))
+    t1 = np.int64(math.floor(tt + rv))
     floor_w = math.exp(-ALPHA)
     tmp = np.zeros(4)
     ref = np.zeros(4)
@@ -123,6 +129,11 @@ def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso,
         lam = (n_levels - 1) + math.log2(l1) + bias
         lam = min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
         lam_out[k] = lam
+        if lam >= n_levels - 1 and q == n_levels - 1:
+            # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
+            bilinear_in_level(buf, off, widths, heights, nc, q, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
+            texels_out[k] = 1
+            continue
         il = np.int64(math.floor(lam))
         f = lam - il
         i0 = min(il, q)

@@ -10,6 +10,8 @@ from aliasing.errors import FilterError, suggest
 __all__ = ["FilterOptions", "LOD_RULES", "DERIVATIVE_SOURCES"]
 
 LOD_RULES = ("gl", "major", "vulkan")
+#: Largest anisotropy honoured: probes and EWA work grow linearly with it.
+MAX_ANISO = 1024.0
 DERIVATIVE_SOURCES = ("exact", "quad")
 
 
@@ -53,8 +55,8 @@ class FilterOptions:
             object.__setattr__(self, name, float(v))
         if self.min_lod > self.max_lod:
             raise FilterError(f"filter option min_lod ({self.min_lod}) must be <= max_lod ({self.max_lod})")
-        if not self.max_aniso >= 1.0:
-            raise FilterError(f"filter option max_aniso must be >= 1, got {self.max_aniso}")
+        if not 1.0 <= self.max_aniso <= MAX_ANISO:
+            raise FilterError(f"filter option max_aniso must be in [1, {MAX_ANISO:g}] (GPUs offer 16), got {self.max_aniso}")
         if not isinstance(self.linear_light, bool):
             raise FilterError(f"filter option linear_light must be true or false, got {self.linear_light!r}")
         if self.lod_rule not in LOD_RULES:

@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from aliasing.filters._common import PointFilter, texel
+from aliasing.filters._common import texel
 from aliasing.texture.wrap import wrap_index
 
 __all__ = ["sample", "lookup"]
@@ -33,8 +33,11 @@ def lookup(tex, u, v, mode, border, out):
         out[ch] = texel(tex, i, j, ch, border)
 
 
-_FILTER = PointFilter(lookup)
-shade_pixels = _FILTER.shade_pixels
+def shade_pixels(texture, uv_image, idx, image):
+    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`) for this filter."""
+    from aliasing.filters import _fused
+
+    _fused.shade_pixels(_fused.POINT, texture, uv_image, idx, image)
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -46,4 +49,6 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(checkerboard(4, 2), [[0.1, 0.1], [0.6, 0.1]], None).ravel().tolist()
     [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
     """
-    return _FILTER.sample(texture, uv, jacobian, options=options)
+    from aliasing.filters import _fused
+
+    return _fused.sample(_fused.POINT, texture, uv, jacobian)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from aliasing.camera import Camera
+from aliasing.camera import Camera, check_frame_memory
 from aliasing.errors import SceneError
 from aliasing.geometry.mesh import Mesh
 from aliasing.raster.clip import clip_triangles
@@ -55,6 +55,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
     if isinstance(meshes, Mesh):
         meshes = [meshes]
+    check_frame_memory(camera.width, camera.height)
     planes = camera.clip_planes(GUARD_BAND_PX)
     all_pos, all_uv, all_tri, all_obj = [], [], [], []
     n_in = 0
