@@ -118,6 +118,10 @@ def test_grazing_planes_every_footprint_filter(obliquity):
             assert np.all(np.isfinite(diag["lod"])) and diag["lod"].max() <= tex.mip().n_levels - 1
         if "probes" in diag:
             assert diag["probes"].max() <= 16
+        if name == "trilinear":  # where the footprint exceeds the whole texture: the checker mean
+            beyond = diag["lod"] >= tex.mip().n_levels - 1
+            if beyond.any():
+                np.testing.assert_allclose(out[beyond], 0.5, atol=1e-3)
 
 
 @settings(max_examples=300, deadline=None)

@@ -89,23 +89,6 @@ def test_mip_results_within_the_texel_range(j, u, v):
         assert data.min() - 1e-7 <= out <= data.max() + 1e-7
 
 
-@pytest.mark.parametrize("obliquity", [89.0, 89.9, 89.99])
-def test_grazing_planes_give_finite_clamped_lod_and_the_checker_mean(obliquity):
-    cam = Camera(width=64, height=64, fov_y=60)
-    mesh = checker_plane(cam, size=200.0, repeats=100.0, distance=2.0, obliquity=obliquity)
-    f = rasterize(mesh, cam)
-    tex = checkerboard(64, 8)
-    jac = f.texel_jacobian(64, 64)
-    lam = lod(jac, FilterOptions())
-    assert np.all(np.isfinite(lam))
-    out = get_filter("trilinear")(tex, f.uv[f.mask], jac)
-    q = tex.mip().n_levels - 1
-    beyond = lam >= q  # footprint exceeds the whole texture: the coarsest level, the checker mean
-    if beyond.any():
-        np.testing.assert_allclose(out[beyond], 0.5, atol=1e-3)
-    assert np.all(np.isfinite(out))
-
-
 def test_trilinear_removes_the_moire_of_bilinear_on_the_example_scene():
     """Far rows of the example plane: bilinear keeps full-contrast noise (aliasing), trilinear
     tends to the checker mean 0.5 (blur, no aliasing)."""
