@@ -7,7 +7,6 @@ project's time, the peer's in the same run, and the ratio.
 
 from __future__ import annotations
 
-import sys
 import tomllib
 from pathlib import Path
 

@@ -9,7 +9,6 @@ Run: ``python benchmarks/bench_report.py`` after the README's main job (needs re
 from __future__ import annotations
 
 import json
-import shutil
 import sys
 import tempfile
 import time

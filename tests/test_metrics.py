@@ -37,7 +37,6 @@ def test_a_frame_equal_to_the_reference_has_no_error(plane):
 
 def test_gaussian_blur_raises_blur_monotonically_with_little_aliasing_error(plane):
     _, _, f, _, ref, under, resolv = plane
-    point_err = None
     values = []
     m = f.mask.astype(float)[..., None]
     for sigma in (0.5, 1.0, 2.0, 4.0):

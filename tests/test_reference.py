@@ -1,7 +1,6 @@
 """The ground-truth reference: exactness, convergence of its sampled form, and its own error."""
 
 import numpy as np
-import pytest
 
 from aliasing.camera import Camera
 from aliasing.geometry import Mesh, checker_plane
@@ -59,7 +58,7 @@ def test_reference_matches_brute_force_supersampling_on_an_oblique_plane():
     tex = checkerboard(64, 8)
     f = rasterize(mesh, cam)
     ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0))
-    from aliasing.raster.projective import apply_map, projective_maps
+    from aliasing.raster.projective import projective_maps
 
     maps = projective_maps([mesh], cam)
     rows, cols = np.nonzero(f.mask)

@@ -23,7 +23,7 @@ from aliasing.geometry import Mesh, checker_plane
 from aliasing.raster import rasterize
 from aliasing.render import render
 from aliasing.scene import parse_scene
-from aliasing.texture import Texture, checkerboard
+from aliasing.texture import Texture
 
 ROOT = Path(__file__).resolve().parents[1]
 CI_EXAMPLES = 1000  # properties run at least this many examples

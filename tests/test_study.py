@@ -7,7 +7,7 @@ import pandas as pd
 import pytest
 
 from aliasing.cli import main
-from aliasing.study.analysis import check_regression, fit_exponent, pareto_front
+from aliasing.study.analysis import fit_exponent, pareto_front
 from aliasing.study.runner import ResultsError, load_results, run_study
 from aliasing.study.spec import StudyError, load_study, parse_study
 

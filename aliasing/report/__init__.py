@@ -152,7 +152,6 @@ def write_report(results_dir, out_html) -> Path:
                                                     "storage_ratio", "time_shade_s") if c in cand.columns]].mean().reindex(names))
     front = pareto_table(df)
     on_front = front[front["on_front"]].groupby("filter").size().reindex(names).fillna(0).astype(int)
-    from aliasing import filters as filters_pkg
     from aliasing import metrics as metrics_mod
 
     filter_notes = []

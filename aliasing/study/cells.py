@@ -12,7 +12,7 @@ import numpy as np
 
 from aliasing import __version__
 from aliasing.camera import Camera
-from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.filters import get_filter
 from aliasing.geometry import checker_plane
 from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim,
                               undersampled_mask)

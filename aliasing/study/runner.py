@@ -26,7 +26,12 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:
+    import pandas
 
 from aliasing.errors import AliasingError
 from aliasing.study.cells import cell_key, run_scenario

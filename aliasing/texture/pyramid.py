@@ -19,7 +19,6 @@ mistake the ablation study shows (a coarse level of 128 encoded, 0.216 linear).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 from numba import njit, prange
