@@ -41,7 +41,7 @@ import numpy as np
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing.errors import AliasingError, SceneError, suggest
 from aliasing.filters import FILTERS, FilterOptions
-from aliasing.geometry import Mesh, checker_plane, grid
+from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
 from aliasing.texture import Texture, checkerboard, read_texture
 from aliasing.texture.colour_space import ENCODINGS
@@ -49,7 +49,7 @@ from aliasing.texture.wrap import WRAP_MODES
 
 __all__ = ["Scene", "SceneObject", "RenderSettings", "load_scene", "parse_scene", "OBJECT_TYPES"]
 
-OBJECT_TYPES = ("checker_plane", "grid", "plane", "mesh")
+OBJECT_TYPES = ("checker_plane", "grid", "plane", "mesh", "cylinder", "sphere", "cube", "file")
 
 
 @dataclass(frozen=True)
@@ -251,7 +251,11 @@ _OBJ_KEYS = {
     "checker_plane": ("type", "texture", "size", "repeats", "distance", "obliquity", "rotation", "subdivisions"),
     "grid": ("type", "texture", "subdivisions", "width", "height", "uv0", "uv1") + _PLACEMENT,
     "plane": ("type", "texture", "width", "height", "uv0", "uv1") + _PLACEMENT,
-    "mesh": ("type", "texture", "positions", "uvs", "triangles") + _PLACEMENT,
+    "mesh": ("type", "texture", "positions", "uvs", "triangles", "proxy", "method") + _PLACEMENT,
+    "cylinder": ("type", "texture", "n_around", "n_height", "radius", "height") + _PLACEMENT,
+    "sphere": ("type", "texture", "n_lon", "n_lat", "radius") + _PLACEMENT,
+    "cube": ("type", "texture", "subdivisions", "size") + _PLACEMENT,
+    "file": ("type", "texture", "path", "proxy", "method", "proxy_radius", "proxy_height") + _PLACEMENT,
 }
 
 
@@ -264,7 +268,7 @@ def _rotation_matrix(deg) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict) -> SceneObject:
+def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Path = Path(".")) -> SceneObject:
     where = f"objects[{k}]"
     if not isinstance(t, dict):
         ctx.fail(where, f"must be a table, got {type(t).__name__}")
@@ -299,11 +303,34 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict) -> Scene
                     ctx.vector(t, "uv0", where, 2, (0.0, 0.0)),
                     ctx.vector(t, "uv1", where, 2, (1.0, 1.0)),
                 )
+            elif kind == "cylinder":
+                mesh = mappings.cylinder(ctx.number(t, "n_around", where, 64, lo=3, hi=4096, integer=True),
+                                         ctx.number(t, "n_height", where, 8, lo=1, hi=4096, integer=True),
+                                         ctx.number(t, "radius", where, 1.0, lo=0, lo_open=True),
+                                         ctx.number(t, "height", where, 2.0, lo=0, lo_open=True))
+            elif kind == "sphere":
+                mesh = mappings.sphere(ctx.number(t, "n_lon", where, 64, lo=3, hi=4096, integer=True),
+                                       ctx.number(t, "n_lat", where, 32, lo=2, hi=4096, integer=True),
+                                       ctx.number(t, "radius", where, 1.0, lo=0, lo_open=True))
+            elif kind == "cube":
+                mesh = mappings.cube(ctx.number(t, "subdivisions", where, 8, lo=1, hi=4096, integer=True),
+                                     ctx.number(t, "size", where, 2.0, lo=0, lo_open=True))
             else:
-                pos = ctx.matrix(t, "positions", where, 3)
-                uv = ctx.matrix(t, "uvs", where, 2)
-                tris = ctx.matrix(t, "triangles", where, 3, dtype=int)
-                mesh = Mesh(pos, uv, tris)
+                if kind == "file":
+                    if not isinstance(t.get("path"), str):
+                        ctx.fail(f"{where}.path", "is required: an OBJ, PLY or STL mesh file")
+                    path = Path(t["path"]) if Path(t["path"]).is_absolute() else base / t["path"]
+                    mesh = mappings.load_mesh(path)
+                else:
+                    pos = ctx.matrix(t, "positions", where, 3)
+                    uv = ctx.matrix(t, "uvs", where, 2) if "uvs" in t or "proxy" not in t else np.zeros((len(pos), 2))
+                    tris = ctx.matrix(t, "triangles", where, 3, dtype=int)
+                    mesh = Mesh(pos, uv, tris)
+                if "proxy" in t:
+                    proxy = ctx.choice(t, "proxy", where, mappings.PROXIES, None)
+                    method = ctx.choice(t, "method", where, mappings.PROXY_METHODS, "centre")
+                    mesh = mappings.proxy_uv(mesh, proxy, method, radius=ctx.number(t, "proxy_radius", where, 1.0, lo=0, lo_open=True),
+                                             height=ctx.number(t, "proxy_height", where, 2.0, lo=0, lo_open=True))
             rot = _rotation_matrix(ctx.vector(t, "rotate", where, 3, (0.0, 0.0, 0.0)))
             mesh = mesh.transformed(rot, ctx.vector(t, "translate", where, 3, (0.0, 0.0, 0.0)))
     except SceneError:
@@ -347,7 +374,7 @@ def parse_scene(data: dict, *, source: str = "<scene>", base: Path | str = ".") 
     objs = data.get("objects")
     if not isinstance(objs, list) or not objs:
         ctx.fail("objects", "is required: at least one [[objects]] table (e.g. type = \"checker_plane\")")
-    objects = [_object(ctx, k, t, camera, textures) for k, t in enumerate(objs)]
+    objects = [_object(ctx, k, t, camera, textures, Path(base)) for k, t in enumerate(objs)]
     render = _render(ctx, data.get("render", {}))
     return Scene(camera, textures, objects, render, source)
 

@@ -1,5 +1,6 @@
 """Triangle meshes and primitives."""
 
+from aliasing.geometry import mappings
 from aliasing.geometry.mesh import Mesh
 from aliasing.geometry.primitives import checker_plane, grid, plane
 
