@@ -146,3 +146,19 @@ def test_pareto_front_and_exponent():
     assert pareto_front(err, t).tolist() == [0, 2, 1, 4]
     x = np.array([128, 256, 512, 1024])
     assert fit_exponent(x, 3e-7 * x**2.0) == pytest.approx(2.0)
+
+
+def test_distortion_study_affine_error_grows_with_obliquity_and_falls_with_refinement(tmp_path):
+    """The notes: screen-space interpolation distorts the texture, and mesh refinement helps."""
+    study = parse_study({"axes": {"distance": [6.0], "obliquity": [0.0, 45.0, 75.0], "texture_size": [64], "checks": [8],
+                                  "resolution": [48], "subdivisions": [1, 4, 16], "interpolation": ["perspective", "affine"]},
+                         "scene": {"plane_size": 8.0, "repeats": 4.0},
+                         "filters": [{"name": "trilinear"}], "metrics": {"compute": ["uv_error", "rmse"], "repeats": 1}})
+    df = run_study(study, tmp_path / "dist", workers=1, progress=False)
+    aff = df[df["interpolation"] == "affine"].pivot_table(index="obliquity", columns="subdivisions", values="uv_error")
+    assert np.all(df[df["interpolation"] == "perspective"]["uv_error"] == 0.0)
+    assert np.allclose(aff.loc[0.0], 0.0, atol=1e-9)  # constant depth: affine is exact
+    assert np.all(np.diff(aff.loc[75.0].to_numpy()) < 0)  # refinement helps
+    assert aff.loc[75.0, 1] > aff.loc[45.0, 1] > 1.0  # more obliquity, more distortion (texels)
+    assert aff.loc[75.0, 16] < aff.loc[75.0, 1] / 50  # error ~ 1 / subdivisions^2
+    load_study(ROOT / "studies" / "distortion_affine.toml")

@@ -127,7 +127,7 @@ def write_report(results_dir, out_html) -> Path:
     names = [n for n in F._filters(df) if n != "reference"]
     methods = dict(zip(df["filter"], df["method"]))
     scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
-    cand = df[(df["method"] != "reference")].copy()
+    cand = F._first(df[(df["method"] != "reference")], [])
     worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
     scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
     frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99))

@@ -62,9 +62,14 @@ def save(fig, stem) -> bytes:
 
 
 def _first(df, cols):
+    """The rows at the first value of each of ``cols`` (perspective interpolation, the smallest
+    number otherwise): the slice the figures show."""
     sel = np.ones(len(df), bool)
-    for c in cols:
-        sel &= (df[c] == df[c].min()).to_numpy()
+    for c in list(cols) + [c for c in ("subdivisions", "interpolation") if c in df.columns]:
+        if c not in df.columns:
+            continue
+        first = "perspective" if c == "interpolation" and (df[c] == "perspective").any() else df[c].min()
+        sel &= (df[c] == first).to_numpy()
     return df[sel]
 
 

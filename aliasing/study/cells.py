@@ -25,7 +25,7 @@ from aliasing.texture.sat import SummedAreaTable
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 2
+CACHE_VERSION = 3
 
 
 def environment() -> dict:
@@ -84,7 +84,7 @@ def scenario_scene(study, scenario: dict):
     desc = {"type": "checker_plane", "size": sc["plane_size"], "repeats": sc["repeats"], "distance": scenario["distance"],
             "obliquity": scenario["obliquity"], "rotation": scenario["rotation"]}
     mesh = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
-                         obliquity=scenario["obliquity"], rotation=scenario["rotation"])
+                         obliquity=scenario["obliquity"], rotation=scenario["rotation"], subdivisions=scenario.get("subdivisions", 1))
     return Scene(cam, {"checker": tex}, [SceneObject(mesh, "checker", desc)])
 
 
@@ -105,7 +105,16 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     plan = Plan.full() if full else make_plan(scene, filter_name="trilinear", metrics=study.metrics, temporal_frames=study.flicker_frames)
     raster_kw = dict(perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), extras=plan.forced)
     meshes = [mesh]
+    interp = scenario.get("interpolation", "perspective")
+    raster_kw["interpolation"] = interp
     frags = rasterize(meshes, cam, **raster_kw)  # with the Jacobian: the masks and footprint filters need it
+    uv_error = 0.0
+    if interp != "perspective" and "uv_error" in study.metrics:
+        # texel-space error of the interpolated uv against the exact (perspective-correct) values
+        exact = rasterize(meshes, cam, jacobian=False, extras=False)
+        both = frags.mask & exact.mask
+        d = (frags.uv[both] - exact.uv[both]) * np.array([tex.width, tex.height])
+        uv_error = float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) if both.any() else 0.0
     t_raster = np.inf
     for _ in range(study.repeats):  # best of repeats, like the shading stage
         t0 = time.perf_counter()
@@ -128,8 +137,9 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         for s in shifts:
             c2 = _camera(sc, res, s, scenario["distance"])
             mesh2 = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
-                                  obliquity=scenario["obliquity"], rotation=scenario["rotation"])
-            f2 = rasterize([mesh2], c2, **raster_kw)
+                                  obliquity=scenario["obliquity"], rotation=scenario["rotation"],
+                                  subdivisions=scenario.get("subdivisions", 1))
+            f2 = rasterize([mesh2], c2, **raster_kw)  # (the same interpolation as the frame)
             moving.append((c2, [mesh2], f2, reference_image(f2, [mesh2], c2, [tex], (0.0, 0.0, 0.0))))
         common = np.logical_and.reduce([mv[2].mask for mv in moving])
     rows = []
@@ -156,6 +166,8 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
             row["psnr"] = psnr(np.where(m[..., None], image, 0.0), np.where(m[..., None], ref, 0.0))
         if "ssim" in study.metrics:
             row["ssim"] = ssim(image, ref)
+        if "uv_error" in study.metrics:
+            row["uv_error"] = uv_error
         if "delta_e" in study.metrics:
             row["delta_e"] = delta_e(image, ref, m)
         if moving is not None:

@@ -47,10 +47,11 @@ from aliasing.render import METHODS
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES"]
 
-METRICS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker")
-AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution")
-_AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128]}
-_INTEGER_AXES = ("texture_size", "checks", "resolution")
+METRICS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker", "uv_error")
+AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation")
+_AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128],
+                  "subdivisions": [1], "interpolation": ["perspective"]}
+_INTEGER_AXES = ("texture_size", "checks", "resolution", "subdivisions")
 
 
 class StudyError(AliasingError, ValueError):
@@ -92,6 +93,10 @@ def _fail(src, where, msg):
 
 def _axis(src, name, value):
     where = f"axes.{name}"
+    if name == "interpolation":
+        if not isinstance(value, list) or not value or any(v not in ("perspective", "affine") for v in value):
+            _fail(src, where, f"must be a list of \"perspective\" and/or \"affine\", got {value!r}")
+        return list(value)
     if isinstance(value, dict):
         if set(value) != {"geometric"} or not isinstance(value["geometric"], list) or len(value["geometric"]) != 3:
             _fail(src, where, "must be a list of values or { geometric = [start, stop, count] }")
@@ -110,6 +115,8 @@ def _axis(src, name, value):
         value = [int(x) for x in value]
         if name in ("resolution", "texture_size") and max(value) > 8192:
             _fail(src, where, f"must be at most 8192, got {max(value)}")
+        if name == "subdivisions" and max(value) > 1024:
+            _fail(src, where, f"must be at most 1024 quads per side, got {max(value)}")
     else:
         value = [float(x) for x in value]
     if name == "obliquity" and any(not 0 <= x <= 90 for x in value):
@@ -165,7 +172,7 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
     for key in met:
         if key not in ("compute", "flicker_frames", "repeats", "save_frames"):
             _fail(source, f"metrics.{key}", f"is not a known key{suggest(key, ['compute', 'flicker_frames', 'repeats', 'save_frames'])}")
-    compute = met.get("compute", [m for m in METRICS if m not in ("delta_e",)])
+    compute = met.get("compute", [m for m in METRICS if m not in ("delta_e", "uv_error")])
     for m in compute:
         if m not in METRICS:
             _fail(source, "metrics.compute", f"names an unknown metric {m!r}{suggest(m, METRICS)}; valid: {', '.join(METRICS)}")
