@@ -117,6 +117,18 @@ def _report(args) -> int:
     return 0
 
 
+def _mappings(args) -> int:
+    from aliasing.distortion import load_mapping_study, mapping_statistics
+
+    df = mapping_statistics(**load_mapping_study(args.study))
+    if args.output:
+        from aliasing.study.runner import write_atomic
+
+        write_atomic(Path(args.output), df.to_csv(index=False))
+    print(df.to_string(index=False, float_format=lambda v: f"{v:.4g}"))
+    return 0
+
+
 def _check(args) -> int:
     from aliasing.study.analysis import check_regression, load_tolerances
     from aliasing.study.runner import load_results
@@ -163,6 +175,10 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("results", help="results directory written by `aliasing study`")
     rp.add_argument("-o", "--output", required=True, help="the .html file to write (figures go beside it)")
     rp.set_defaults(func=_report)
+    mp = sub.add_parser("mappings", help="per-mapping Jacobian anisotropy against filter error (cylinder, cube, sphere)")
+    mp.add_argument("study", help="mapping study (TOML), e.g. studies/mappings.toml")
+    mp.add_argument("-o", "--output", help="also write the table as CSV")
+    mp.set_defaults(func=_mappings)
     ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
     ch.add_argument("results", help="results directory (or results.csv)")
     ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")

@@ -125,3 +125,25 @@ def test_bad_mapping_input():
         parse_scene({"objects": [{"type": "mesh", "positions": [[0, 0, 1], [1, 0, 1], [0, 1, 1]], "triangles": [[0, 1, 2]], "proxy": "spere"}]})
     with pytest.raises(SceneError, match="cannot read mesh file"):
         parse_scene({"objects": [{"type": "file", "path": "/nonexistent.obj"}]})
+
+
+def test_mapping_statistics_rank_the_stretch_and_the_filters():
+    """The cylinder wraps a square texture around 2 pi r = 6.28 by h = 2: texels are pi times
+    wider than tall, so its median anisotropy exceeds the sphere's and the cube's; the filters
+    that follow anisotropy (aniso) beat trilinear on every mapping."""
+    from aliasing.distortion import mapping_statistics
+
+    df = mapping_statistics(filters=("trilinear", "aniso"), resolution=96).set_index(["shape", "filter"])
+    med = df["anisotropy_median"].groupby("shape").first()
+    assert med["cylinder"] > med["sphere"] and med["cylinder"] > med["cube"] and med.min() >= 1.0
+    assert np.isfinite(df.to_numpy(dtype=float)).all()
+    for shape in ("cylinder", "cube", "sphere"):
+        assert df.loc[(shape, "aniso"), "rmse"] < df.loc[(shape, "trilinear"), "rmse"]
+
+
+def test_mappings_cli(capsys):
+    from aliasing.cli import main
+
+    assert main(["mappings", str(ROOT / "studies" / "mappings.toml")]) == 0
+    out = capsys.readouterr().out
+    assert "cylinder" in out and "anisotropy_median" in out
