@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import time
 from pathlib import Path
@@ -129,6 +130,40 @@ def _mappings(args) -> int:
     return 0
 
 
+def _view(args) -> int:
+    from aliasing.report.views import world_view, texture_view
+    from aliasing.scene import load_scene
+
+    scene = load_scene(args.scene)
+    pixels = []
+    for text in args.pixel or []:
+        try:
+            x, y = (int(v) for v in text.split(","))
+        except ValueError:
+            raise AliasingError(f"--pixel must be X,Y in whole pixels (e.g. --pixel 256,300), got {text!r}") from None
+        pixels.append((x, y))
+    if not pixels:
+        cam = scene.camera
+        pixels = [(cam.width // 2, cam.height * 3 // 4)]
+    off = bool(args.screenshot or args.html)
+    if not off and not os.environ.get("DISPLAY"):
+        raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
+    world = world_view(scene, pixels, off_screen=off, grid=args.grid)
+    if args.html:
+        world.export_html(args.html)
+        print(f"interactive view -> {args.html}", file=sys.stderr)
+    if args.screenshot:
+        out = Path(args.screenshot)
+        world.screenshot(str(out))
+        tv = texture_view(scene, *pixels[0], off_screen=True)
+        tv.screenshot(str(out.with_name(out.stem + "_texture" + out.suffix)))
+        print(f"views -> {out} and {out.with_name(out.stem + '_texture' + out.suffix)}", file=sys.stderr)
+    if not off:
+        texture_view(scene, *pixels[0]).show(interactive_update=True)
+        world.show()
+    return 0
+
+
 def _check(args) -> int:
     from aliasing.study.analysis import check_regression, load_tolerances
     from aliasing.study.runner import load_results
@@ -179,6 +214,13 @@ def _parser() -> argparse.ArgumentParser:
     mp.add_argument("study", help="mapping study (TOML), e.g. studies/mappings.toml")
     mp.add_argument("-o", "--output", help="also write the table as CSV")
     mp.set_defaults(func=_mappings)
+    vw = sub.add_parser("view", help="3D views of pixel footprints (pyvista): on screen, --screenshot or --html")
+    vw.add_argument("scene", help="scene file (TOML)")
+    vw.add_argument("--pixel", action="append", help="pixel X,Y whose footprint to show (repeatable)")
+    vw.add_argument("--grid", type=int, default=0, help="also show an N x N spread of footprints across the image")
+    vw.add_argument("--screenshot", help="render off screen to this PNG (and NAME_texture.png for the texture-space view)")
+    vw.add_argument("--html", help="export an interactive vtk.js page (needs trame, trame-vtk, nest_asyncio2)")
+    vw.set_defaults(func=_view)
     ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
     ch.add_argument("results", help="results directory (or results.csv)")
     ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")
