@@ -62,6 +62,33 @@ def _f_periodic(t, x, y, ch):
 
 
 @njit(cache=True, inline="always")
+def _box_periodic(t, x0, x1, y0, y1, ch):
+    """Integral of the periodic texture over [x0, x1] x [y0, y1], split into whole periods (each
+    the table's total) and remainders evaluated near the origin: F at 1e11 texels lost every
+    digit to cancellation (found by hypothesis)."""
+    h = t.shape[0] - 1
+    w = t.shape[1] - 1
+    xa = x0 - math.floor(x0 / w) * w
+    ya = y0 - math.floor(y0 / h) * h
+    dx = x1 - x0
+    dy = y1 - y0
+    nx = math.floor(dx / w)
+    ny = math.floor(dy / h)
+    rx = dx - nx * w
+    ry = dy - ny * h
+    if nx > 2**20 or ny > 2**20:
+        # over a million periods: the mean, within (w / dx + h / dy) max|T| <= 2^-19 max|T| of
+        # the exact box (the leftover strips are at most one period wide)
+        return dx * dy * t[h, w, ch] / (w * h)
+
+    def box(xl, xh, yl, yh):
+        return _f_periodic(t, xh, yh, ch) - _f_periodic(t, xl, yh, ch) - _f_periodic(t, xh, yl, ch) + _f_periodic(t, xl, yl, ch)
+
+    return (nx * ny * t[h, w, ch] + nx * box(xa, xa + w, ya, ya + ry) + ny * box(xa, xa + rx, ya, ya + h)
+            + box(xa, xa + rx, ya, ya + ry))
+
+
+@njit(cache=True, inline="always")
 def _segments(lo, hi, n):
     """Split [lo, hi] into (below 0, inside [0, n], above n) lengths and the inside bounds."""
     below = max(0.0, min(hi, 0.0) - lo)
@@ -111,7 +138,7 @@ def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
         texels[k] = 4 if periodic else 36
         for ch in range(nc):
             if periodic:
-                s = _f_periodic(t, x1, y1, ch) - _f_periodic(t, x0, y1, ch) - _f_periodic(t, x1, y0, ch) + _f_periodic(t, x0, y0, ch)
+                s = _box_periodic(t, x0, x1, y0, y1, ch)
             else:
                 s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
             out[k, ch] = offset[ch] + s / area
