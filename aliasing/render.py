@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import FILTERS, FUSED_SHADERS, FOOTPRINT_FREE, get_filter
+from aliasing.filters import FILTERS, FUSED_SHADERS, get_filter
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import gather_rows, scatter_rows
@@ -44,13 +44,16 @@ class Frame:
         return self.fragments.mask
 
 
-def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None) -> np.ndarray:
+def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None,
+          diagnostics=None) -> np.ndarray:
     """Colour each covered pixel by sampling its object's texture with the named filter.
 
     ``textures[k]`` is the `Texture` of object k; uncovered pixels get ``background`` (linear RGB).
     The Jacobian handed to the filter is in texels of the base level per pixel: the exact one, or
     with ``options.derivatives == "quad"`` GPU-style 2 x 2 quad differences (which need the
-    ``meshes`` and ``camera`` to evaluate helper pixels).
+    ``meshes`` and ``camera`` to evaluate helper pixels). ``diagnostics``, if a dict, receives the
+    footprint filter's per-pixel diagnostics in covered-pixel order (one object's; the last one's
+    when there are several).
     """
     sample = get_filter(filter_name)
     h, w = fragments.shape
@@ -72,7 +75,8 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
             jac = quad_jacobian(maps, gtri, idx, tex.width, tex.height)
         else:
             jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
-        colours = sample(tex, gather_rows(fragments.uv, idx), jac, options=options)
+        kw = {} if diagnostics is None else {"diagnostics": diagnostics}
+        colours = sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
     return image
 
@@ -97,7 +101,7 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     textures = [scene.textures[o.texture] for o in scene.objects]
     counters = {}
     frags = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
-                      jacobian=plan.on("footprints") or (name not in FOOTPRINT_FREE and name != "reference"), extras=False,
+                      jacobian=plan.on("footprints"), extras=False,
                       perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters)
     if plan.forced:  # the full path: every pyramid and table built, whether read or not
         for t in textures:

@@ -5,7 +5,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from aliasing.camera import Camera
 from aliasing.scene import load_scene
 
 ROOT = Path(__file__).resolve().parents[1]

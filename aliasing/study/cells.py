@@ -12,7 +12,6 @@ import numpy as np
 
 from aliasing import __version__
 from aliasing.camera import Camera
-from aliasing.filters import get_filter
 from aliasing.geometry import checker_plane
 from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim,
                               undersampled_mask)
@@ -20,7 +19,7 @@ from aliasing.raster import rasterize
 from aliasing.reference import reference_image
 from aliasing.render import shade
 from aliasing.texture import checkerboard
-from aliasing.texture.sat import SummedAreaTable
+from aliasing.filters.sat import table_for
 
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "environment", "CACHE_VERSION"]
 
@@ -61,17 +60,14 @@ def _storage(fname, tex, options) -> int:
     if fname == "rip":
         return tex.rip(options.linear_light).nbytes()
     if fname == "sat":
-        return SummedAreaTable(tex).nbytes
+        return table_for(tex).nbytes
     return tex.mip(options.linear_light).nbytes()
 
 
 def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
     if fspec.name == "reference":
         return reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
-    if diagnostics is not None and fspec.name not in ("point", "bilinear"):
-        get_filter(fspec.name)(tex, frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height),
-                               options=fspec.options, diagnostics=diagnostics)
-    return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam)
+    return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam, diagnostics=diagnostics)
 
 
 def scenario_scene(study, scenario: dict):
