@@ -131,7 +131,7 @@ def _mappings(args) -> int:
 
 
 def _view(args) -> int:
-    from aliasing.report.views import world_view, texture_view
+    from aliasing.report.views import FootprintViews
     from aliasing.scene import load_scene
 
     scene = load_scene(args.scene)
@@ -142,25 +142,23 @@ def _view(args) -> int:
         except ValueError:
             raise AliasingError(f"--pixel must be X,Y in whole pixels (e.g. --pixel 256,300), got {text!r}") from None
         pixels.append((x, y))
-    if not pixels:
-        cam = scene.camera
-        pixels = [(cam.width // 2, cam.height * 3 // 4)]
+    try:
+        size = tuple(int(v) for v in args.window.lower().split("x"))
+        if len(size) != 2 or min(size) < 200 or max(size) > 8192:
+            raise ValueError
+    except ValueError:
+        raise AliasingError(f"--window must be WIDTHxHEIGHT in pixels, each 200..8192 (e.g. 1800x1000), got {args.window!r}") from None
     off = bool(args.screenshot or args.html)
     if not off and not os.environ.get("DISPLAY"):
         raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
-    world = world_view(scene, pixels, off_screen=off, grid=args.grid)
+    views = FootprintViews(scene, pixels, grid=args.grid, colour_by=args.colour_by, off_screen=off, window_size=size)
     if args.html:
-        world.export_html(args.html)
-        print(f"interactive view -> {args.html}", file=sys.stderr)
+        print(f"interactive view -> {views.export_html(args.html)}", file=sys.stderr)
     if args.screenshot:
-        out = Path(args.screenshot)
-        world.screenshot(str(out))
-        tv = texture_view(scene, *pixels[0], off_screen=True)
-        tv.screenshot(str(out.with_name(out.stem + "_texture" + out.suffix)))
-        print(f"views -> {out} and {out.with_name(out.stem + '_texture' + out.suffix)}", file=sys.stderr)
+        print(f"views -> {views.screenshot(args.screenshot)}", file=sys.stderr)
     if not off:
-        texture_view(scene, *pixels[0]).show(interactive_update=True)
-        world.show()
+        views.show()
+    views.close()
     return 0
 
 
@@ -216,10 +214,14 @@ def _parser() -> argparse.ArgumentParser:
     mp.set_defaults(func=_mappings)
     vw = sub.add_parser("view", help="3D views of pixel footprints (pyvista): on screen, --screenshot or --html")
     vw.add_argument("scene", help="scene file (TOML)")
-    vw.add_argument("--pixel", action="append", help="pixel X,Y whose footprint to show (repeatable)")
-    vw.add_argument("--grid", type=int, default=0, help="also show an N x N spread of footprints across the image")
-    vw.add_argument("--screenshot", help="render off screen to this PNG (and NAME_texture.png for the texture-space view)")
-    vw.add_argument("--html", help="export an interactive vtk.js page (needs trame, trame-vtk, nest_asyncio2)")
+    vw.add_argument("--pixel", action="append", help="pixel X,Y whose footprint to show (repeatable; the first is selected; "
+                    "default: an anisotropic one of the centre column). In the window, click a pixel of the image to select it")
+    vw.add_argument("--grid", type=int, default=0, help="also show an N x N spread of footprints across the image in the scene view")
+    vw.add_argument("--colour-by", choices=["lod", "anisotropy"], default="lod", help="colour footprints and rays by trilinear LOD "
+                    "or log2 anisotropy (default: lod)")
+    vw.add_argument("--window", default="1800x1000", help="window or screenshot size WIDTHxHEIGHT (default 1800x1000)")
+    vw.add_argument("--screenshot", help="render off screen to this PNG")
+    vw.add_argument("--html", help="export an interactive vtk.js page (trame-pyvista) to this .html file")
     vw.set_defaults(func=_view)
     ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
     ch.add_argument("results", help="results directory (or results.csv)")

@@ -1,6 +1,9 @@
-"""Shared test helpers: exact-projection cameras and per-triangle coverage counts."""
+"""Shared test helpers: exact-projection cameras, per-triangle coverage counts, headless Chromium."""
 
 from __future__ import annotations
+
+import shutil
+import subprocess
 
 import numpy as np
 import pytest
@@ -56,3 +59,19 @@ def points_in_polygon(poly, px, py, margin=1e-9):
 @pytest.fixture
 def rng():
     return np.random.default_rng(20261213)
+
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+# Flags as the machine's probe starts Chromium as root with the network closed; WebGL through
+# SwiftShader (software) for the vtk.js pages, since there is no GPU.
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync", "--enable-logging=stderr", "--v=0"]
+WEBGL_FLAGS = ["--use-angle=swiftshader", "--enable-unsafe-swiftshader"]
+needs_chromium = pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
+
+
+def chromium(url, profile, *args, timeout=180):
+    """Run headless Chromium on ``url`` with a fresh ``profile`` directory and extra ``args``
+    (``--dump-dom``, ``--screenshot=PATH``, ``--window-size=W,H``...); the CompletedProcess."""
+    return subprocess.run([CHROMIUM, *CHROMIUM_FLAGS, f"--user-data-dir={profile}", *args, str(url)], capture_output=True, text=True,
+                          timeout=timeout)

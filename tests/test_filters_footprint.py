@@ -178,3 +178,22 @@ def test_no_seam_across_level_boundaries():
     lo = get_filter("mip_nearest")(tex, uv, _iso(2.0 ** (1.5 - 1e-6), 400))
     hi = get_filter("mip_nearest")(tex, uv, _iso(2.0 ** (1.5 + 1e-6), 400))
     assert np.abs(hi - lo).max() > 0.05
+
+
+@pytest.mark.parametrize("jac", [[[3.0, 0.0], [0.0, 0.7]], [[1.2, -2.5], [0.9, 4.0]], [[0.3, 0.1], [-0.2, 0.4]], [[40.0, 3.0], [2.0, 1.5]]])
+def test_ewa_weights_are_what_ewa_sample_averages(rng, jac):
+    """`ewa.weights` (the footprint views' EWA panel) lists exactly the texels and weights
+    `ewa.sample` averages: their weighted sum over the wrapped texels of each level equals the
+    lookup (a random texture, so any wrong texel or weight shows)."""
+    from aliasing.filters import ewa
+
+    tex = Texture(rng.random((64, 64, 3)), wrap="repeat")
+    uv = rng.random((1, 2))
+    j = np.array(jac)[None]
+    got = ewa.sample(tex, uv, j)[0]
+    entries = ewa.weights(tex, uv, j)
+    assert entries, "the lookup should filter, not fall back"
+    pyr = tex.mip()
+    want = sum((e["weight"][:, None] * pyr.level(e["level"])[e["t"] % pyr.size(e["level"])[1], e["s"] % pyr.size(e["level"])[0]]).sum(axis=0)
+               for e in entries)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)

@@ -1,8 +1,6 @@
 """The HTML report: self-contained, every figure saved as PNG and SVG, checked in headless Chromium."""
 
 import re
-import shutil
-import subprocess
 
 import pytest
 
@@ -10,9 +8,7 @@ from aliasing.cli import main
 from aliasing.study.runner import run_study
 from aliasing.study.spec import parse_study
 
-CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
-FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-         "--disable-component-update", "--disable-sync", "--enable-logging=stderr", "--v=0"]
+from conftest import chromium, needs_chromium
 
 
 @pytest.fixture(scope="module")
@@ -40,11 +36,10 @@ def test_report_is_self_contained_with_png_and_svg_beside_it(report):
         assert section in html, section
 
 
-@pytest.mark.skipif(CHROMIUM is None, reason="Debian's chromium is not installed (.ci/run installs it)")
+@needs_chromium
 def test_report_renders_in_headless_chromium(report, tmp_path):
     url = report.resolve().as_uri()
-    dom = subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'u1'}", "--virtual-time-budget=5000", "--dump-dom", url],
-                         capture_output=True, text=True, timeout=120)
+    dom = chromium(url, tmp_path / "u1", "--virtual-time-budget=5000", "--dump-dom")
     status = re.search(r'id="report-status"[^>]*>([^<]*)<', dom.stdout)
     assert status, dom.stderr[-2000:]
     n_img, broken = map(int, re.findall(r"\d+", status.group(1)))
@@ -52,8 +47,7 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
     errors = [line for line in dom.stderr.splitlines() if "CONSOLE" in line and ("error" in line.lower() or "Uncaught" in line)]
     assert not errors, errors
     shot = tmp_path / "shot.png"
-    subprocess.run([CHROMIUM, *FLAGS, f"--user-data-dir={tmp_path / 'u2'}", "--window-size=1300,3000", f"--screenshot={shot}", url],
-                   capture_output=True, text=True, timeout=120)
+    chromium(url, tmp_path / "u2", "--window-size=1300,3000", f"--screenshot={shot}")
     assert shot.stat().st_size > 50_000  # a real page, not a blank one
 
 

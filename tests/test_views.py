@@ -1,52 +1,173 @@
-"""Footprint views: the geometry numerically, the pictures off screen (pyvista)."""
+"""Footprint views: the geometry numerically, the pictures off screen against cached images
+(pytest-pyvista), picking through VTK's interactor, and the vtk.js page in headless Chromium."""
 
+import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
+from aliasing.filters.lod import LOD_RULE_CODES, rho_of
 from aliasing.scene import load_scene
+from conftest import WEBGL_FLAGS, chromium, needs_chromium
 
 ROOT = Path(__file__).resolve().parents[1]
 pv = pytest.importorskip("pyvista")
 pv.OFF_SCREEN = True
+SCENE = ROOT / "studies" / "oblique_plane.toml"
+
+# Image regression thresholds for pyvista.compare_images (vtkImageDifference's error summed over
+# the image, as pytest-pyvista uses it). Measured 2026-12-13 on this view at WINDOW (VTK 9.7.2,
+# EGL, Mesa llvmpipe), see test_image_thresholds_separate_noise_from_change: rendering the same
+# view again differs by 0.0; colouring by anisotropy instead of LOD (only the scene panel's rays
+# and footprints change colour) by 87; a LOD bias of 0.1 by 2945; one pixel row down by 20239.
+# Failing at pytest-pyvista's default 500 catches every numerical change tried (6x margin below
+# the smallest); warning at 50 flags a colour-only change too.
+WINDOW = (1200, 700)
+ERROR_VALUE, WARNING_VALUE = 500.0, 50.0
+
+
+@pytest.fixture(scope="module")
+def scene():
+    return load_scene(SCENE)
 
 
 @pytest.mark.parametrize("pixel", [(256, 300), (100, 200), (400, 480), (256, 170)])
-def test_footprint_corners_map_back_to_the_pixel_corners(pixel):
+def test_footprint_corners_map_back_to_the_pixel_corners(scene, pixel):
+    from aliasing.geometry.primitives import checker_plane_frame
     from aliasing.report.views import pixel_footprint
 
-    scene = load_scene(ROOT / "studies" / "oblique_plane.toml")
     corners, uv = pixel_footprint(scene, *pixel)
     cam = scene.camera
     back = cam.project(cam.to_camera(corners))
     c, r = pixel
     np.testing.assert_allclose(back, [[c, r], [c + 1, r], [c + 1, r + 1], [c, r + 1]], atol=1e-9)
     # the corners lie on the plane and the uv corners are the plane's coordinates there
-    from aliasing.geometry.primitives import checker_plane_frame
-
     centre, e_s, e_t, normal = checker_plane_frame(cam, distance=4.0, obliquity=75.0)
     np.testing.assert_allclose((corners - centre) @ normal, 0, atol=1e-9)
     s, t = (corners - centre) @ e_s, (corners - centre) @ e_t
     np.testing.assert_allclose(uv, np.stack([s, t], 1) * 20 / 40 + 10, atol=1e-9)
 
 
-def test_views_render_off_screen_and_are_not_blank(tmp_path):
-    from aliasing.report.views import texture_view, world_view
+def test_neighbouring_footprints_tile_the_surface(scene):
+    """The close-up's pixel lattice: a pixel's right and lower edges are its neighbours' left and
+    upper edges, so the footprints tile the surface with no gap or overlap."""
+    from aliasing.report.views import pixel_footprints
 
-    scene = load_scene(ROOT / "studies" / "oblique_plane.toml")
-    for pl in (world_view(scene, [(256, 300)], off_screen=True, window_size=(400, 300)),
-               texture_view(scene, 256, 300, off_screen=True, window_size=(900, 260))):
-        img = pl.screenshot(return_img=True)
-        pl.close()
-        assert img.std() > 10  # not a blank canvas
+    c, r = 256, 300
+    corners, _ = pixel_footprints(scene, [(c, r), (c + 1, r), (c, r + 1)])
+    np.testing.assert_allclose(corners[0, [1, 2]], corners[1, [0, 3]], atol=1e-12)
+    np.testing.assert_allclose(corners[0, [3, 2]], corners[2, [0, 1]], atol=1e-12)
 
 
-def test_view_cli_screenshot_and_errors(tmp_path):
+def test_each_panel_shows_what_its_filter_computes(scene):
+    """The square, rectangle and probes come from the filters' own diagnostics and formulas."""
+    from aliasing.filters import FilterOptions
+    from aliasing.report.views import footprint
+
+    fp = footprint(scene, 256, 300)
+    j, opts = fp.jacobian, FilterOptions()
+    rho = rho_of(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[opts.lod_rule], 1.0)
+    assert fp.lod > 0 and 2.0 ** fp.lod == pytest.approx(rho, rel=1e-12)  # the MIP square's side is rho
+    # RIP: per-axis extents are the footprint's bounding box
+    assert 2.0 ** fp.lod_uv[1] == pytest.approx(abs(j[1, 0]) + abs(j[1, 1]), rel=1e-12)
+    # aniso: ceil(P_max / P_min) probes, evenly along the major axis through the centre
+    pmax, pmin = sorted(np.linalg.svd(j, compute_uv=False))[::-1]
+    assert len(fp.probes) == math.ceil(pmax / pmin - 1e-12)
+    np.testing.assert_allclose(fp.probes.mean(axis=0), fp.centre, atol=1e-9)
+    steps = np.diff(fp.probes, axis=0)
+    np.testing.assert_allclose(steps, np.broadcast_to(fp.probe_axis / len(fp.probes), steps.shape), atol=1e-9)
+    # EWA: the weights the panel draws sum to one over the blended levels
+    assert sum(e["weight"].sum() for e in fp.ewa) == pytest.approx(1.0, abs=1e-12)
+    assert fp.ewa_lod == pytest.approx(fp.ewa[0]["level"] + (1 - fp.ewa[0]["weight"].sum()), abs=1e-12)
+
+
+def _views(scene, pixel=(256, 300), **kw):
+    from aliasing.report.views import FootprintViews
+
+    return FootprintViews(scene, [pixel], off_screen=True, window_size=WINDOW, **kw)
+
+
+def _set_thresholds(verify_image_cache):
+    verify_image_cache.error_value = ERROR_VALUE
+    verify_image_cache.warning_value = WARNING_VALUE
+
+
+def test_footprint_views_image(scene, verify_image_cache):
+    """Against the cached picture (tests/image_cache/footprint_views_image.png), looked at when cached."""
+    _set_thresholds(verify_image_cache)
+    _views(scene).plotter.show()
+
+
+def test_footprint_views_anisotropy_grid_image(scene, verify_image_cache):
+    _set_thresholds(verify_image_cache)
+    _views(scene, (200, 250), grid=4, colour_by="anisotropy").plotter.show()
+
+
+def test_image_thresholds_separate_noise_from_change(scene):
+    """The thresholds are meaningful: a second render of the cached view stays under the warning,
+    a colour-only change goes over it, and a LOD bias of 0.1 over the failure threshold."""
+    from aliasing.filters import FilterOptions
+
+    cached = ROOT / "tests" / "image_cache" / "footprint_views_image.png"
+    if not cached.is_file():
+        pytest.skip("no cached image yet (pytest --add_missing_images)")
+    assert pv.compare_images(_views(scene).plotter, str(cached)) < WARNING_VALUE
+    assert pv.compare_images(_views(scene, colour_by="anisotropy").plotter, str(cached)) > WARNING_VALUE
+    assert pv.compare_images(_views(scene, options=FilterOptions(lod_bias=0.1)).plotter, str(cached)) > ERROR_VALUE
+
+
+def test_clicking_a_pixel_of_the_image_selects_it(scene):
+    """Real picking through VTK's interactor (off screen): a click at the display position of
+    image pixel (200, 400) selects that pixel and redraws the close-up and texture panels."""
+    v = _views(scene)
+    pl = v.plotter
+    pl.show(auto_close=False)
+    before = v.footprint
+    ren = pl.renderers[0]
+    ren.SetWorldPoint(200.5, -400.5, 0.0, 1.0)
+    ren.WorldToDisplay()
+    dx, dy, _ = ren.GetDisplayPoint()
+    pl.iren._mouse_left_button_click(int(round(dx)), int(round(dy)))
+    assert v.selected == (200, 400)
+    assert v.footprint is not before and v.footprint.col == 200 and v.footprint.row == 400
+    # a click on the sky leaves the selection alone and says why
+    ren.SetWorldPoint(10.5, -10.5, 0.0, 1.0)
+    ren.WorldToDisplay()
+    dx, dy, _ = ren.GetDisplayPoint()
+    pl.iren._mouse_left_button_click(int(round(dx)), int(round(dy)))
+    assert v.selected == (200, 400)
+    pl.close()
+
+
+@needs_chromium
+def test_exported_html_renders_a_non_blank_canvas(scene, tmp_path):
+    """The vtk.js page opens in headless Chromium (WebGL through SwiftShader) and draws the
+    textured plane: a canvas in the DOM, and both checker colours on screen."""
+    out = _views(scene).export_html(tmp_path / "views.html")
+    html = out.read_text()
+    assert not re.search(r'(src|href)="https?://', html), "the page must not need the network"
+    dom = chromium(out.resolve().as_uri(), tmp_path / "u1", *WEBGL_FLAGS, "--virtual-time-budget=10000", "--dump-dom")
+    assert "<canvas" in dom.stdout, dom.stderr[-2000:]
+    shot = tmp_path / "shot.png"
+    chromium(out.resolve().as_uri(), tmp_path / "u2", *WEBGL_FLAGS, "--window-size=1200,700", "--virtual-time-budget=10000",
+             f"--screenshot={shot}")
+    from aliasing.texture.io import read_image
+
+    img = read_image(shot)[0][..., :3].mean(axis=2)
+    assert img.std() > 0.1, "blank canvas"
+    assert (img < 0.1).mean() > 0.02 and (img > 0.6).mean() > 0.02  # the checker's dark and light checks
+
+
+def test_view_cli(tmp_path):
     from aliasing.cli import main
 
     out = tmp_path / "v.png"
-    assert main(["view", str(ROOT / "studies" / "oblique_plane.toml"), "--pixel", "256,300", "--screenshot", str(out)]) == 0
-    assert out.stat().st_size > 1000 and (tmp_path / "v_texture.png").stat().st_size > 1000
-    assert main(["view", str(ROOT / "studies" / "oblique_plane.toml"), "--pixel", "10,10", "--screenshot", str(out)]) == 2  # sky
-    assert main(["view", str(ROOT / "studies" / "oblique_plane.toml"), "--pixel", "a,b", "--screenshot", str(out)]) == 2
+    html = tmp_path / "v.html"
+    assert main(["view", str(SCENE), "--pixel", "256,300", "--window", "900x500", "--screenshot", str(out), "--html", str(html)]) == 0
+    assert out.stat().st_size > 10_000 and html.stat().st_size > 100_000
+    assert not list(tmp_path.glob(".v.*"))  # atomic writes leave no temporary files
+    for bad in (["--pixel", "10,10"], ["--pixel", "a,b"], ["--pixel", "9999,1"], ["--window", "10x10"], ["--grid", "-1"]):
+        assert main(["view", str(SCENE), *bad, "--screenshot", str(out)]) == 2, bad
+    assert main(["view", str(SCENE), "--screenshot", str(tmp_path / "v.jpg")]) == 2

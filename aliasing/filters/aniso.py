@@ -31,7 +31,7 @@ from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample", "probe_setup"]
+__all__ = ["sample", "probe_setup", "probe_offset"]
 
 
 @njit(cache=True, inline="always")
@@ -78,6 +78,12 @@ def probe_setup(j00, j01, j10, j11, rule, max_aniso):
     return max(n, 1), pmax, pmin, ax, ay
 
 
+@njit(cache=True, inline="always")
+def probe_offset(p, n):
+    """Where probe p of n sits along the major axis, as a fraction of it: (p + 1/2) / n - 1/2."""
+    return (p + 0.5) / n - 0.5
+
+
 @njit(cache=True, parallel=True)
 def _aniso_lods(jac, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
     for k in prange(jac.shape[0]):
@@ -98,7 +104,7 @@ def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso
         first = np.zeros(4)
         probe = np.zeros(4)
         for p in range(n):
-            t = (p + 0.5) / n - 0.5
+            t = probe_offset(p, n)
             u = uv[k, 0] + t * ax / w0
             v = uv[k, 1] + t * ay / h0
             for ch in range(nc):

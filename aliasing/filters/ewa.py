@@ -35,18 +35,44 @@ from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.texture.wrap import wrap_index
 
-__all__ = ["sample", "ALPHA"]
+__all__ = ["sample", "weights", "ALPHA"]
 
 ALPHA = 2.0
 MAX_EXTENT = 2048.0
 
 
 @njit(cache=True, inline="always")
-def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight):
-    """EWA in one level, added to acc with ``weight``; returns the number of texels read."""
-    w = widths[lev]
-    h = heights[lev]
-    tex = level_view(buf, off, widths, heights, nc, lev)
+def ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso):
+    """Major and minor axes (d0s, d0t, d1s, d1t) in (s, t) units with the minor one scaled up to
+    major / max_aniso, the minor length after that clamp and the unclamped ratio major / minor."""
+    d0s, d0t = j00 / w0, j10 / h0
+    d1s, d1t = j01 / w0, j11 / h0
+    l0 = math.hypot(d0s, d0t)
+    l1 = math.hypot(d1s, d1t)
+    if l0 < l1:
+        d0s, d0t, d1s, d1t = d1s, d1t, d0s, d0t
+        l0, l1 = l1, l0
+    ratio = l0 / l1 if l1 > 0.0 else (math.inf if l0 > 0.0 else 1.0)
+    if l1 * max_aniso < l0 and l1 > 0.0:
+        scale = l0 / (l1 * max_aniso)
+        d1s *= scale
+        d1t *= scale
+        l1 *= scale
+    return d0s, d0t, d1s, d1t, l1, ratio
+
+
+@njit(cache=True, inline="always")
+def ewa_lambda(l1, n_levels, bias, min_lod, max_lod):
+    """lambda = max(0, (L - 1) + log2(minor) + bias), clamped to [min_lod, min(max_lod, L - 1)]."""
+    lam = (n_levels - 1) + math.log2(l1) + bias
+    return min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
+
+
+@njit(cache=True, inline="always")
+def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
+    """The implicit ellipse in a w x h level: centre (ss, tt) in texel-centre units, coefficients
+    (A, B, C) normalised so that r^2 = A ds^2 + B ds dt + C dt^2 < 1 inside, and the texel range
+    (s0, s1, t0, t1) of its bounding box."""
     ss = s * w - 0.5
     tt = t * h - 0.5
     a0s, a0t, a1s, a1t = d0s * w, d0t * h, d1s * w, d1t * h
@@ -69,6 +95,16 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     s1 = np.int64(math.floor(ss + ru))
     t0 = np.int64(math.ceil(tt - rv))
     t1 = np.int64(math.floor(tt + rv))
+    return ss, tt, A, B, C, s0, s1, t0, t1
+
+
+@njit(cache=True, inline="always")
+def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight):
+    """EWA in one level, added to acc with ``weight``; returns the number of texels read."""
+    w = widths[lev]
+    h = heights[lev]
+    tex = level_view(buf, off, widths, heights, nc, lev)
+    ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h)
     floor_w = math.exp(-ALPHA)
     tmp = np.zeros(4)
     ref = np.zeros(4)
@@ -108,26 +144,14 @@ def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso,
     for k in prange(uv.shape[0]):
         for ch in range(nc):
             out[k, ch] = 0.0
-        d0s, d0t = jac[k, 0, 0] / w0, jac[k, 1, 0] / h0
-        d1s, d1t = jac[k, 0, 1] / w0, jac[k, 1, 1] / h0
-        l0 = math.hypot(d0s, d0t)
-        l1 = math.hypot(d1s, d1t)
-        if l0 < l1:
-            d0s, d0t, d1s, d1t = d1s, d1t, d0s, d0t
-            l0, l1 = l1, l0
-        ratio_out[k] = l0 / l1 if l1 > 0.0 else (math.inf if l0 > 0.0 else 1.0)
-        if l1 * max_aniso < l0 and l1 > 0.0:
-            scale = l0 / (l1 * max_aniso)
-            d1s *= scale
-            d1t *= scale
-            l1 *= scale
+        d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], w0, h0, max_aniso)
+        ratio_out[k] = ratio
         if l1 == 0.0:
             lam_out[k] = 0.0
             bilinear_in_level(buf, off, widths, heights, nc, 0, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
             texels_out[k] = 4
             continue
-        lam = (n_levels - 1) + math.log2(l1) + bias
-        lam = min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
+        lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
         lam_out[k] = lam
         if lam >= n_levels - 1 and q == n_levels - 1:
             # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
@@ -173,4 +197,40 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
                 options.lod_bias, options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, out, lam, ratio, texels)
     if diagnostics is not None:
         diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)
+    return out
+
+
+def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
+    """The texels one EWA lookup reads and their normalised weights, level by level: a list of
+    ``{"level", "size", "ellipse", "s", "t", "weight"}``: the level's (w, h), its ellipse
+    (ss, tt, A, B, C) in texel-centre units, unwrapped texel indices and weights summing to the
+    level's share of the blend (1 - f and f). The same axes, level and ellipse as
+    `sample` (`ewa_axes`, `ewa_lambda`, `ewa_ellipse`), for showing what the filter keeps; the
+    fallbacks (a degenerate minor axis, the coarsest level) return an empty list."""
+    options = options or FilterOptions()
+    uv, jac = check_inputs(texture, np.atleast_2d(uv), np.reshape(jacobian, (-1, 2, 2)))
+    if len(uv) != 1:
+        raise ValueError(f"ewa.weights takes one lookup, got {len(uv)}")
+    L = texture.mip(options.linear_light).n_levels
+    d0s, d0t, d1s, d1t, l1, _ = ewa_axes(*jac[0].ravel(), float(texture.width), float(texture.height), options.max_aniso)
+    if l1 == 0.0:
+        return []
+    lam = ewa_lambda(l1, L, options.lod_bias, options.min_lod, options.max_lod)
+    if lam >= L - 1:
+        return []
+    il = int(math.floor(lam))
+    f = lam - il
+    out = []
+    for lev, share in ((il, 1.0 - f), (min(il + 1, L - 1), f)):
+        if share <= 0.0:
+            continue
+        w, h = texture.mip(options.linear_light).size(lev)
+        ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(uv[0, 0], uv[0, 1], d0s, d0t, d1s, d1t, w, h)
+        si, ti = np.meshgrid(np.arange(s0, s1 + 1), np.arange(t0, t1 + 1))
+        ds, dt = si - ss, ti - tt
+        r2 = A * ds * ds + B * ds * dt + C * dt * dt
+        inside = r2 < 1.0
+        wgt = np.exp(-ALPHA * r2[inside]) - math.exp(-ALPHA)
+        out.append({"level": lev, "size": (w, h), "ellipse": (ss, tt, A, B, C), "s": si[inside], "t": ti[inside],
+                    "weight": share * wgt / wgt.sum()})
     return out

@@ -1,29 +1,49 @@
 """3D views of sampling footprints (pyvista): where a pixel's footprint lands on the surface, and
 how each filter approximates it in texture space.
 
-- `pixel_footprint`: the exact back-projection of a pixel square onto the surface (the plane of the
-  pixel-centre triangle): four world-space corners (a quadrilateral under perspective) and their
-  (u, v).
-- `world_view`: the textured scene, the camera and its frustum, and the footprints of chosen
-  pixels drawn on the surface, coloured by trilinear LOD.
-- `texture_view`: for one pixel, side by side in texel units: the exact footprint and the Jacobian
-  parallelogram and ellipse; the square a MIP level stands for (trilinear); the RIP rectangle; the
-  anisotropic probes; the EWA ellipse with its Gaussian weights.
+- `pixel_footprints` / `pixel_footprint`: the exact back-projection of pixel squares onto the
+  surface (the plane of each pixel-centre triangle): four world-space corners (a quadrilateral
+  under perspective) and their (u, v), through the same projective map the rasterizer and the
+  reference use (`aliasing.raster.projective`).
+- `footprint`: one pixel's footprint and what every filter makes of it, from the filters' own
+  code: trilinear and RIP levels and the aniso probes from their diagnostics, the EWA texels and
+  weights from `aliasing.filters.ewa.weights`.
+- `FootprintViews`: one pyvista window. Top row: the rendered image (click a pixel to select
+  it), the scene (camera, frustum, the chosen pixels' rays and footprints coloured by LOD or
+  anisotropy) and a close-up of the surface around the selected footprint with its neighbours'
+  footprints (the pixel lattice on the surface). Bottom row, in texel units of the level each
+  filter reads: the exact footprint with its Jacobian parallelogram and ellipse; the square a MIP
+  level stands for; the RIP rectangle; the anisotropic probes; the EWA ellipse with its weights.
+  It renders on screen, off screen (`screenshot`) or to an interactive vtk.js page
+  (`export_html`, through trame-pyvista), which the report embeds.
 """
 
 from __future__ import annotations
 
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+
 import numpy as np
 
 from aliasing.errors import AliasingError
-from aliasing.filters import FilterOptions
-from aliasing.filters.aniso import probe_setup
-from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
+from aliasing.filters import FilterOptions, get_filter
+from aliasing.filters.aniso import probe_offset, probe_setup
+from aliasing.filters.ewa import weights as ewa_weights
+from aliasing.filters.lod import LOD_RULE_CODES
 from aliasing.raster import rasterize
 from aliasing.raster.projective import object_offsets, projective_maps
 from aliasing.texture.colour_space import encode
+from aliasing.texture.wrap import wrap_index
 
-__all__ = ["pixel_footprint", "world_view", "texture_view", "ViewError"]
+__all__ = ["pixel_footprints", "pixel_footprint", "footprint", "Footprint", "FootprintViews", "ViewError", "COLOUR_BY"]
+
+COLOUR_BY = ("lod", "anisotropy")
+# Okabe-Ito colours (as the report's figures)
+ORANGE, BLUE, GREEN, PINK, SKY, YELLOW = "#D55E00", "#0072B2", "#009E73", "#CC79A7", "#56B4E9", "#F0E442"
+MAX_GRID_CELLS = 96  # texel-grid cells per side in a texture panel; coarser levels are shown beyond
 
 
 class ViewError(AliasingError, ValueError):
@@ -35,99 +55,48 @@ def _fragments(scene):
     return meshes, rasterize(meshes, scene.camera)
 
 
-def pixel_footprint(scene, col: int, row: int, frags=None):
-    """World corners (4, 3) and uv corners (4, 2) of pixel (col, row)'s square, corners in the
-    order (c, r), (c+1, r), (c+1, r+1), (c, r+1), on the plane of the pixel-centre triangle."""
-    cam = scene.camera
-    if not (0 <= col < cam.width and 0 <= row < cam.height):
-        raise ViewError(f"--pixel {col},{row} is outside the {cam.width}x{cam.height} image")
-    meshes, frags = (None, frags) if frags is not None else _fragments(scene)
-    meshes = meshes or [o.mesh for o in scene.objects]
-    if not frags.mask[row, col]:
-        raise ViewError(f"pixel {col},{row} shows no object (background); pick a pixel on the surface")
-    obj = frags.object_id[row, col]
-    tri = meshes[obj].triangles[frags.triangle_id[row, col]]
-    p = cam.to_camera(meshes[obj].positions[tri])
-    n = np.cross(p[1] - p[0], p[2] - p[0])
-    xs = np.array([col, col + 1, col + 1, col], float)
-    ys = np.array([row, row, row + 1, row + 1], float)
-    o, d = cam.pixel_ray(xs, ys)
-    t = ((p[0] - o) @ n) / (d @ n)
-    corners_cam = o + t[:, None] * d
-    maps = projective_maps(meshes, cam)
-    m = maps[object_offsets(meshes)[obj] + frags.triangle_id[row, col]]
-    w = m[2, 0] * xs + m[2, 1] * ys + m[2, 2]
-    uv = np.stack([(m[0, 0] * xs + m[0, 1] * ys + m[0, 2]) / w, (m[1, 0] * xs + m[1, 1] * ys + m[1, 2]) / w], 1)
-    return cam.to_world(corners_cam), uv
-
-
-def _pv():
-    import pyvista as pv
-
-    return pv
-
-
-def _texture_image(tex):
-    rgb = tex.linear[..., :3] if tex.channels >= 3 else np.repeat(tex.linear[..., :1], 3, axis=2)
-    return (np.clip(encode(np.clip(rgb, 0, 1), "srgb"), 0, 1) * 255).astype(np.uint8)
-
-
-def world_view(scene, pixels, *, off_screen=False, window_size=(1000, 800), grid: int = 0):
-    """A pyvista Plotter: the textured objects, the camera frustum and the footprints of ``pixels``
-    (a list of (col, row)) or of a ``grid`` x ``grid`` spread of pixels, coloured by LOD."""
-    pv = _pv()
-    cam = scene.camera
-    meshes, frags = _fragments(scene)
-    if grid:
-        rr, cc = np.nonzero(frags.mask)
-        pick = np.linspace(0, len(rr) - 1, grid * grid).astype(int) if len(rr) else []
-        pixels = list(pixels) + [(int(cc[i]), int(rr[i])) for i in pick]
-    pl = pv.Plotter(off_screen=off_screen, window_size=window_size)
-    for o in scene.objects:
-        m = o.mesh
-        faces = np.hstack([np.full((m.n_triangles, 1), 3), m.triangles]).ravel()
-        poly = pv.PolyData(m.positions, faces)
-        poly.active_texture_coordinates = np.stack([m.uv[:, 0], 1.0 - m.uv[:, 1]], 1)  # VTK's t runs upwards
-        tex = scene.textures[o.texture]
-        vt = pv.Texture(_texture_image(tex)[::-1])
-        vt.repeat = True
-        pl.add_mesh(poly, texture=vt, show_edges=False)
-    # the camera and its frustum (to the plane at the median depth of the visible surface)
-    zs = frags.z[frags.mask] if frags.mask.any() else np.array([cam.near * 10])
-    depth = float(np.median(zs))
-    xs = np.array([0, cam.width, cam.width, 0], float)
-    ys = np.array([0, 0, cam.height, cam.height], float)
-    o, d = cam.pixel_ray(xs, ys)
-    far = cam.to_world(o + d * (depth / d[:, 2:3]))
-    eye = np.asarray(cam.position)
-    for k in range(4):
-        pl.add_mesh(pv.Line(eye, far[k]), color="#555555", line_width=1)
-        pl.add_mesh(pv.Line(far[k], far[(k + 1) % 4]), color="#555555", line_width=1)
-    pl.add_mesh(pv.Sphere(radius=0.02 * depth, center=eye), color="#D55E00")
-    # footprints, lifted a hair along the view ray so they draw over the surface
-    opts = FilterOptions()
-    polys, lods = [], []
+def _check_pixels(cam, frags, pixels):
     for col, row in pixels:
-        corners, _ = pixel_footprint(scene, col, row, frags)
-        corners = corners + (eye - corners) * 1e-3
-        polys.append(corners)
-        j = frags.texel_jacobian(scene.textures[scene.objects[frags.object_id[row, col]].texture].width,
-                                 scene.textures[scene.objects[frags.object_id[row, col]].texture].height,
-                                 where=_only(frags.mask.shape, col, row))[0]
-        lods.append(lambda_of(rho_of(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[opts.lod_rule], 1.0), 0.0, -100.0, 100.0))
-    if polys:
-        pts = np.concatenate(polys)
-        faces = np.hstack([[4, 4 * k, 4 * k + 1, 4 * k + 2, 4 * k + 3] for k in range(len(polys))])
-        fp = pv.PolyData(pts, faces)
-        fp.cell_data["LOD"] = np.asarray(lods)
-        pl.add_mesh(fp, scalars="LOD", cmap="viridis", show_edges=True, edge_color="black", line_width=2,
-                    scalar_bar_args={"title": "trilinear LOD"})
-    # look from behind and above the camera at the footprints (or the frustum's far face)
-    focus = np.concatenate(polys).mean(axis=0) if polys else far.mean(axis=0)
-    reach = np.linalg.norm(focus - eye)
-    view_eye = eye - np.asarray(cam.forward) * 0.35 * reach + np.asarray(cam.true_up) * 0.45 * reach + np.asarray(cam.right) * 0.25 * reach
-    pl.camera_position = [tuple(view_eye), tuple(focus), tuple(cam.true_up)]
-    return pl
+        if not (0 <= col < cam.width and 0 <= row < cam.height):
+            raise ViewError(f"--pixel {col},{row} is outside the {cam.width}x{cam.height} image")
+        if not frags.mask[row, col]:
+            raise ViewError(f"pixel {col},{row} shows no object (background); pick a pixel on the surface")
+
+
+def pixel_footprints(scene, pixels, frags=None, maps=None):
+    """World corners (N, 4, 3) and uv corners (N, 4, 2) of the pixel squares ``pixels`` ((col, row)
+    pairs), corners in the order (c, r), (c+1, r), (c+1, r+1), (c, r+1), each on the plane of its
+    pixel-centre triangle: the camera ray through each corner meets that plane, and (u, v) is the
+    triangle's projective map (U, V, W) = M (x, y, 1) there."""
+    cam = scene.camera
+    meshes = [o.mesh for o in scene.objects]
+    if frags is None:
+        frags = rasterize(meshes, cam)
+    pix = np.asarray(pixels, dtype=np.int64).reshape(-1, 2)
+    _check_pixels(cam, frags, pix)
+    cols, rows = pix[:, 0], pix[:, 1]
+    obj = frags.object_id[rows, cols]
+    tid = frags.triangle_id[rows, cols]
+    p = np.empty((len(pix), 3, 3))
+    for k in np.unique(obj):
+        sel = obj == k
+        p[sel] = cam.to_camera(meshes[k].positions[meshes[k].triangles[tid[sel]]].reshape(-1, 3)).reshape(-1, 3, 3)
+    n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+    xs = cols[:, None] + np.array([0.0, 1.0, 1.0, 0.0])
+    ys = rows[:, None] + np.array([0.0, 0.0, 1.0, 1.0])
+    o, d = cam.pixel_ray(xs, ys)  # (N, 4, 3)
+    t = np.einsum("nkj,nj->nk", p[:, None, 0] - o, n) / np.einsum("nkj,nj->nk", d, n)
+    corners = cam.to_world((o + t[..., None] * d).reshape(-1, 3)).reshape(-1, 4, 3)
+    maps = projective_maps(meshes, cam) if maps is None else maps
+    m = maps[object_offsets(meshes)[obj] + tid]  # (N, 3, 3)
+    hom = np.einsum("nij,nkj->nki", m, np.stack([xs, ys, np.ones_like(xs)], -1))
+    return corners, hom[..., :2] / hom[..., 2:3]
+
+
+def pixel_footprint(scene, col: int, row: int, frags=None):
+    """World corners (4, 3) and uv corners (4, 2) of pixel (col, row)'s square (`pixel_footprints`)."""
+    corners, uv = pixel_footprints(scene, [(col, row)], frags)
+    return corners[0], uv[0]
 
 
 def _only(shape, col, row):
@@ -136,76 +105,485 @@ def _only(shape, col, row):
     return m
 
 
-def _polyline(pv, pts, closed=True):
-    pts = np.column_stack([pts, np.zeros(len(pts))])
+@dataclass
+class Footprint:
+    """One pixel's footprint and each filter's approximation of it, in base-level texels.
+
+    ``centre`` is the pixel-centre lookup (u W, v H); ``quad`` the exact footprint's corners;
+    ``jacobian`` J (texels per pixel); ``lod`` the trilinear level, ``lod_uv`` the RIP levels,
+    ``aniso`` the probes (count, level, positions, major axis), ``ewa`` the texels and weights
+    `aliasing.filters.ewa.weights` returns, ``ewa_lod`` its level.
+    """
+
+    col: int
+    row: int
+    texture: object
+    centre: np.ndarray
+    corners: np.ndarray
+    quad: np.ndarray
+    jacobian: np.ndarray
+    lod: float
+    lod_uv: tuple
+    anisotropy: float
+    probes: np.ndarray
+    probe_lod: float
+    probe_axis: np.ndarray
+    ewa: list
+    ewa_lod: float
+    options: FilterOptions = field(default_factory=FilterOptions)
+
+    def colour_value(self, colour_by: str) -> float:
+        return self.lod if colour_by == "lod" else math.log2(max(self.anisotropy, 1.0))
+
+
+def footprint(scene, col: int, row: int, frags=None, options=None) -> Footprint:
+    """The `Footprint` of pixel (col, row), with each filter's numbers from the filter itself."""
+    options = options or scene.render.options
+    if frags is None:
+        frags = _fragments(scene)[1]
+    corners, uvc = pixel_footprint(scene, col, row, frags)
+    tex = scene.textures[scene.objects[frags.object_id[row, col]].texture]
+    w, h = tex.width, tex.height
+    j = frags.texel_jacobian(w, h, where=_only(frags.mask.shape, col, row))
+    uv = frags.uv[row, col][None].astype(np.float64)
+    d = {}
+    for name in ("trilinear", "rip", "aniso", "ewa"):
+        d[name] = {}
+        get_filter(name)(tex, uv, j, options=options, diagnostics=d[name])
+    jj = j[0]
+    n, _, _, ax, ay = probe_setup(jj[0, 0], jj[0, 1], jj[1, 0], jj[1, 1], LOD_RULE_CODES[options.lod_rule], options.max_aniso)
+    c = uv[0] * [w, h]
+    probes = np.array([c + probe_offset(k, n) * np.array([ax, ay]) for k in range(n)])
+    return Footprint(col, row, tex, c, corners, uvc * [w, h], jj, float(d["trilinear"]["lod"][0]),
+                     (float(d["rip"]["lod_u"][0]), float(d["rip"]["lod_v"][0])), float(d["aniso"]["anisotropy"][0]), probes,
+                     float(d["aniso"]["lod"][0]), np.array([ax, ay]), ewa_weights(tex, uv, j, options=options),
+                     float(d["ewa"]["lod"][0]), options)
+
+
+def colour_values(scene, frags, pixels, colour_by: str, options=None) -> np.ndarray:
+    """Per pixel: the trilinear LOD (``"lod"``) or log2 of the footprint's anisotropy."""
+    if colour_by not in COLOUR_BY:
+        raise ViewError(f"--colour-by must be one of {', '.join(COLOUR_BY)}, got {colour_by!r}")
+    options = options or scene.render.options
+    pix = np.asarray(pixels, dtype=np.int64).reshape(-1, 2)
+    out = np.empty(len(pix))
+    obj = frags.object_id[pix[:, 1], pix[:, 0]]
+    for k in np.unique(obj):
+        sel = np.flatnonzero(obj == k)
+        tex = scene.textures[scene.objects[k].texture]
+        where = np.zeros(frags.mask.shape, bool)
+        where[pix[sel, 1], pix[sel, 0]] = True
+        jac = frags.texel_jacobian(tex.width, tex.height, where=where)
+        uv = frags.uv[where]
+        d = {}
+        get_filter("trilinear" if colour_by == "lod" else "aniso")(tex, uv, jac, options=options, diagnostics=d)
+        v = d["lod"] if colour_by == "lod" else np.log2(np.clip(d["anisotropy"], 1.0, 1e6))
+        # the Jacobians come in the mask's row-major order, one per distinct pixel: map back
+        flat = pix[sel, 1] * frags.mask.shape[1] + pix[sel, 0]
+        uniq = np.unique(flat)
+        out[sel] = v[np.searchsorted(uniq, flat)]
+    return out
+
+
+def _pv():
+    import pyvista as pv
+
+    return pv
+
+
+def _srgb8(rgb):
+    return (np.clip(encode(np.clip(rgb, 0, 1), "srgb"), 0, 1) * 255 + 0.5).astype(np.uint8)
+
+
+def _texture_image(tex):
+    rgb = tex.linear[..., :3] if tex.channels >= 3 else np.repeat(tex.linear[..., :1], 3, axis=2)
+    return _srgb8(rgb)
+
+
+def _polyline(pv, pts, closed=True, z=0.0):
+    pts = np.asarray(pts, float)
+    pts = np.column_stack([pts, np.full(len(pts), z)]) if pts.shape[1] == 2 else pts
     n = len(pts) + (1 if closed else 0)
     return pv.PolyData(pts, lines=np.hstack([[n], list(range(len(pts))) + ([0] if closed else [])]))
 
 
-def texture_view(scene, col: int, row: int, *, off_screen=False, window_size=(1500, 420), options=None):
-    """A pyvista Plotter with five panels in texel units around pixel (col, row)'s footprint."""
-    pv = _pv()
-    options = options or FilterOptions()
-    meshes, frags = _fragments(scene)
-    corners, uvc = pixel_footprint(scene, col, row, frags)
-    tex = scene.textures[scene.objects[frags.object_id[row, col]].texture]
-    w, h = tex.width, tex.height
-    j = frags.texel_jacobian(w, h, where=_only(frags.mask.shape, col, row))[0]
-    c = frags.uv[row, col] * [w, h]
-    quad = uvc * [w, h]
-    ex, ey = j[:, 0], j[:, 1]
-    para = np.array([c - 0.5 * ex - 0.5 * ey, c + 0.5 * ex - 0.5 * ey, c + 0.5 * ex + 0.5 * ey, c - 0.5 * ex + 0.5 * ey])
-    ang = np.linspace(0, 2 * np.pi, 65)[:-1]
-    ellipse = c + 0.5 * (np.outer(np.cos(ang), ex) + np.outer(np.sin(ang), ey))
-    rho = rho_of(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[options.lod_rule], 1.0)
-    lam = max(lambda_of(rho, options.lod_bias, options.min_lod, options.max_lod), 0.0)
-    side = 2.0 ** lam
-    square = c + side * np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
-    ru, rv = abs(j[0, 0]) + abs(j[0, 1]), abs(j[1, 0]) + abs(j[1, 1])
-    lu, lv = max(np.log2(max(ru, 1e-300)), 0.0), max(np.log2(max(rv, 1e-300)), 0.0)
-    rect = c + np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) * [2.0**lu, 2.0**lv]
-    n, pmax, _, ax, ay = probe_setup(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[options.lod_rule], options.max_aniso)
-    probes = np.array([c + ((k + 0.5) / n - 0.5) * np.array([ax, ay]) for k in range(n)])
-    extent = max(np.ptp(np.vstack([quad, para, square, rect]), axis=0).max(), 4.0) * 0.75
-    lo = np.floor(c - extent).astype(int)
-    hi = np.ceil(c + extent).astype(int)
-    # EWA weights on the texel centres inside the (unit-radius padded) ellipse, base-level texels
-    jj = np.linalg.inv(j @ j.T + np.eye(2) * 1e-12 + np.eye(2))
-    gx, gy = np.meshgrid(np.arange(lo[0], hi[0]) + 0.5, np.arange(lo[1], hi[1]) + 0.5)
-    dd = np.stack([gx.ravel() - c[0], gy.ravel() - c[1]], 1)
-    r2 = np.einsum("ni,ij,nj->n", dd, jj, dd) * 4
-    inside = r2 < 1
-    weights = np.exp(-2 * r2[inside]) - np.exp(-2)
+def _quads(pv, quads):
+    """PolyData of closed quadrilaterals (N, 4, 3) as faces."""
+    quads = np.asarray(quads, float)
+    faces = np.hstack([[4, 4 * k, 4 * k + 1, 4 * k + 2, 4 * k + 3] for k in range(len(quads))])
+    return pv.PolyData(quads.reshape(-1, 3), faces)
 
-    def texel_grid():
-        grid = pv.ImageData(dimensions=(hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, 1), origin=(lo[0], lo[1], 0))
-        ii, kk = np.meshgrid(np.arange(lo[0], hi[0]), np.arange(lo[1], hi[1]))
-        from aliasing.filters import get_filter
 
-        uvs = np.stack([(ii.ravel() + 0.5) / w, (kk.ravel() + 0.5) / h], 1)
-        grid.cell_data["texel"] = get_filter("point")(tex, uvs, None)[:, 0]
-        return grid
+def _level_grid(pv, fp: Footprint, level_uv, lo, hi):
+    """The texel grid of MIP level (l, l) or RIP level (lu, lv) over [lo, hi] (base texels), as
+    cells of the level's own size holding its texels (sRGB grey for display)."""
+    tex, opts = fp.texture, fp.options
+    lu, lv = level_uv
+    arr = tex.mip(opts.linear_light).level(lu) if lu == lv else tex.rip(opts.linear_light).level(lu, lv)
+    lh, lw = arr.shape[:2]
+    sx, sy = tex.width / lw, tex.height / lh
+    i0, i1 = int(math.floor(lo[0] / sx)), int(math.ceil(hi[0] / sx))
+    j0, j1 = int(math.floor(lo[1] / sy)), int(math.ceil(hi[1] / sy))
+    ii = np.array([wrap_index(i, lw, tex.wrap_code) for i in range(i0, i1)])
+    jj = np.array([wrap_index(j, lh, tex.wrap_code) for j in range(j0, j1)])
+    vals = arr[np.maximum(jj, 0)][:, np.maximum(ii, 0), 0].astype(np.float64)
+    vals[jj < 0, :] = tex.border_linear[0]
+    vals[:, ii < 0] = tex.border_linear[0]
+    grid = pv.ImageData(dimensions=(i1 - i0 + 1, j1 - j0 + 1, 1), spacing=(sx, sy, 1), origin=(i0 * sx, j0 * sy, 0))
+    grid.cell_data["texel"] = _srgb8(vals).ravel() / 255.0
+    return grid
 
-    panels = [("exact footprint, J parallelogram and ellipse", [(quad, "#D55E00", 4), (para, "#0072B2", 2), (ellipse, "#009E73", 2)]),
-              (f"MIP square: trilinear level {lam:.2f}", [(quad, "#D55E00", 2), (square, "#0072B2", 4)]),
-              (f"RIP rectangle: levels ({lu:.2f}, {lv:.2f})", [(quad, "#D55E00", 2), (rect, "#0072B2", 4)]),
-              (f"aniso: {n} probes", [(quad, "#D55E00", 2)]),
-              ("EWA ellipse and weights", [(quad, "#D55E00", 2), (ellipse, "#009E73", 2)])]
-    pl = pv.Plotter(shape=(1, len(panels)), off_screen=off_screen, window_size=window_size, border=False)
-    for k, (title, curves) in enumerate(panels):
-        pl.subplot(0, k)
-        pl.add_mesh(texel_grid(), scalars="texel", cmap="gray", show_edges=True, edge_color="#bbbbbb", show_scalar_bar=False,
-                    opacity=0.6)
-        for pts, colour, width in curves:
-            pl.add_mesh(_polyline(pv, pts), color=colour, line_width=width)
-        if k == 3:
-            pl.add_mesh(pv.PolyData(np.column_stack([probes, np.zeros(len(probes))])), color="#CC79A7", point_size=12,
-                        render_points_as_spheres=True)
-        if k == 4 and inside.any():
-            ew = pv.PolyData(np.column_stack([dd[inside] + c, np.full(inside.sum(), 0.01)]))
-            ew.point_data["weight"] = weights
-            pl.add_mesh(ew, scalars="weight", cmap="viridis", point_size=9, render_points_as_spheres=True, show_scalar_bar=False)
-        pl.add_text(title, font_size=9)
+
+def _title(pl, text, name):
+    """A title at the top left of the current panel, at a size fixed by the window's width (corner
+    annotations shrink long text until it vanishes in small panels), on a light box so it reads
+    over any picture."""
+    size = int(np.clip(pl.window_size[0] / 5 / 34, 6, 12))
+    actor = pl.add_text(text, position=(0.01, 0.985), viewport=True, font_size=size, name=name)
+    prop = actor.GetTextProperty()
+    prop.SetVerticalJustificationToTop()
+    prop.SetBackgroundColor(1.0, 1.0, 1.0)
+    prop.SetBackgroundOpacity(0.75)
+    return actor
+
+
+def _ewa_contour(fp: Footprint, entry, n: int = 96):
+    """The boundary r^2 = 1 of one EWA level's ellipse, in base-level texels: with the quadratic
+    form Q = [[A, B/2], [B/2, C]] = L L^T, the points L^-T (cos a, sin a) have r^2 = 1."""
+    ss, tt, a, b, c = entry["ellipse"]
+    lw, lh = entry["size"]
+    chol = np.linalg.cholesky(np.array([[a, b / 2], [b / 2, c]]))
+    ang = np.linspace(0, 2 * np.pi, n + 1)[:-1]
+    d = np.linalg.solve(chol.T, np.stack([np.cos(ang), np.sin(ang)]))
+    return np.stack([(ss + d[0] + 0.5) * fp.texture.width / lw, (tt + d[1] + 0.5) * fp.texture.height / lh], 1)
+
+
+def _grid_level(extent, base=0.0):
+    """The coarsest level (at least ``base``) whose texels keep the grid within MAX_GRID_CELLS."""
+    return max(int(math.floor(base)), int(math.ceil(math.log2(max(extent / MAX_GRID_CELLS, 1.0)))))
+
+
+class FootprintViews:
+    """All footprint views of a scene in one pyvista `Plotter` (see the module docstring).
+
+    ``pixels`` are (col, row) pairs (the first is selected), ``grid`` adds a grid x grid spread of
+    covered pixels to the scene view, ``colour_by`` is ``"lod"`` or ``"anisotropy"``,
+    ``neighbours`` the half-width of the pixel lattice in the close-up. ``select(col, row)``
+    changes the selected pixel; clicking a pixel of the image panel calls it.
+    """
+
+    TEXTURE_PANELS = ("footprint, J parallelogram, ellipse", "trilinear: square of a MIP level", "RIP: rectangle of levels",
+                      "anisotropic: probes", "EWA: ellipse and weights")
+
+    def __init__(self, scene, pixels=(), *, grid: int = 0, colour_by: str = "lod", neighbours: int = 3, options=None,
+                 off_screen: bool = False, window_size=(1800, 1000), image=None):
+        pv = _pv()
+        self.pv, self.scene = pv, scene
+        self.options = options or scene.render.options
+        self.colour_by = colour_by
+        if colour_by not in COLOUR_BY:
+            raise ViewError(f"--colour-by must be one of {', '.join(COLOUR_BY)}, got {colour_by!r}")
+        if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 0 <= grid <= 64:
+            raise ViewError(f"--grid must be a whole number in 0..64, got {grid!r}")
+        if isinstance(neighbours, bool) or not isinstance(neighbours, (int, np.integer)) or not 0 <= neighbours <= 16:
+            raise ViewError(f"neighbours must be a whole number in 0..16, got {neighbours!r}")
+        self.neighbours = int(neighbours)
+        self.meshes, self.frags = _fragments(scene)
+        self.maps = projective_maps(self.meshes, scene.camera)
+        cam = scene.camera
+        pixels = [(int(c), int(r)) for c, r in pixels]
+        _check_pixels(cam, self.frags, pixels)
+        if not pixels:
+            pixels = [self.default_pixel(scene, self.frags)]
+        if grid:
+            rr, cc = np.nonzero(self.frags.mask)
+            pick = np.unique(np.linspace(0, len(rr) - 1, grid * grid).astype(int))
+            pixels += [(int(cc[i]), int(rr[i])) for i in pick]
+        self.pixels = pixels
+        self.image = image if image is not None else self._render_image()
+        self.selected = None
+        pl = pv.Plotter(shape=(2, 5), groups=[(0, [1, 2]), (0, [3, 4])], off_screen=off_screen, window_size=window_size, border=False)
+        self.plotter = pl
+        self._draw_image()
+        self._draw_scene()
+        self.select(*pixels[0])
+        pl.subplot(0, 0)
+        pl.enable_point_picking(self._on_pick, use_picker=True, picker="cell", left_clicking=True, show_point=False,
+                                show_message=False)
+
+    # -- choices ---------------------------------------------------------------------------
+    @staticmethod
+    def default_pixel(scene, frags=None, lod: float = 2.5):
+        """The covered pixel of the centre column whose trilinear LOD is nearest ``lod`` (a
+        footprint a few texels across, where the filters differ visibly and the texel grid stays
+        readable), or the covered pixel nearest the image centre."""
+        frags = frags if frags is not None else _fragments(scene)[1]
+        cam = scene.camera
+        col = cam.width // 2
+        rows = np.nonzero(frags.mask[:, col])[0]
+        if len(rows):
+            v = colour_values(scene, frags, [(col, r) for r in rows], "lod")
+            return col, int(rows[np.argmin(np.abs(v - lod))])
+        rr, cc = np.nonzero(frags.mask)
+        if not len(rr):
+            raise ViewError("the scene shows no object: nothing to view")
+        k = np.argmin((rr - cam.height / 2) ** 2 + (cc - cam.width / 2) ** 2)
+        return int(cc[k]), int(rr[k])
+
+    def _render_image(self):
+        from aliasing.render import shade
+
+        s = self.scene
+        textures = [s.textures[o.texture] for o in s.objects]
+        return shade(self.frags, textures, s.render.filter if s.render.filter != "reference" else "trilinear", self.options,
+                     s.render.background, meshes=self.meshes, camera=s.camera)
+
+    # -- top row ---------------------------------------------------------------------------
+    def _draw_image(self):
+        pv, pl, cam = self.pv, self.plotter, self.scene.camera
+        pl.subplot(0, 0)
+        img = pv.ImageData(dimensions=(cam.width + 1, cam.height + 1, 1), origin=(0, -cam.height, 0))
+        img.cell_data["rgb"] = _srgb8(self.image[::-1]).reshape(-1, 3)  # cell rows run upwards (y = -row)
+        pl.add_mesh(img, scalars="rgb", rgb=True, pickable=True, lighting=False)
+        _title(pl, f"image ({self.scene.render.filter}): click a pixel", "image_title")
         pl.view_xy()
-        pl.camera.up = (0, -1, 0)  # v (rows) grows downwards, like the image
-    return pl
+        pl.enable_parallel_projection()
+        pl.camera.parallel_scale = cam.height / 2 * 1.02
+
+    def _draw_objects(self):
+        pv, pl = self.pv, self.plotter
+        for o in self.scene.objects:
+            m = o.mesh
+            faces = np.hstack([np.full((m.n_triangles, 1), 3), m.triangles]).ravel()
+            poly = pv.PolyData(m.positions, faces)
+            poly.active_texture_coordinates = np.stack([m.uv[:, 0], 1.0 - m.uv[:, 1]], 1)  # VTK's t runs upwards
+            vt = pv.Texture(_texture_image(self.scene.textures[o.texture])[::-1])
+            vt.repeat = True
+            pl.add_mesh(poly, texture=vt, show_edges=False, pickable=False, ambient=0.35)
+
+    def _draw_scene(self):
+        pv, pl, cam = self.pv, self.plotter, self.scene.camera
+        pl.subplot(0, 1)
+        self._draw_objects()
+        corners, _ = pixel_footprints(self.scene, self.pixels, self.frags, self.maps)
+        centres = corners.mean(axis=1)
+        eye = np.asarray(cam.position, float)
+        depth = float(np.max(cam.to_camera(centres)[:, 2])) * 1.05
+        xs = np.array([0, cam.width, cam.width, 0], float)
+        ys = np.array([0, 0, cam.height, cam.height], float)
+        o, d = cam.pixel_ray(xs, ys)
+        far = cam.to_world(o + d * (depth / d[:, 2:3]))
+        frustum = np.vstack([eye, far])
+        lines = np.hstack([[2, 0, k + 1] for k in range(4)] + [[2, k + 1, (k + 1) % 4 + 1] for k in range(4)])
+        pl.add_mesh(pv.PolyData(frustum, lines=lines), color="#555555", line_width=1, pickable=False)
+        reach = float(np.linalg.norm(centres - eye, axis=1).max())
+        pl.add_mesh(pv.Sphere(radius=0.02 * reach, center=eye), color=ORANGE, pickable=False)
+        vals = colour_values(self.scene, self.frags, self.pixels, self.colour_by, self.options)
+        rays = pv.PolyData(np.vstack([eye, centres]), lines=np.hstack([[2, 0, k + 1] for k in range(len(centres))]))
+        rays.cell_data[self._bar_title()] = vals
+        clim = (float(vals.min()), float(vals.max()) + 1e-9)
+        pl.add_mesh(rays, scalars=self._bar_title(), cmap="viridis", clim=clim, line_width=2, pickable=False, show_scalar_bar=len(vals) > 1,
+                    scalar_bar_args={"title": self._bar_title(), "vertical": True, "position_x": 0.9, "position_y": 0.2,
+                                     "height": 0.6, "width": 0.05, "title_font_size": 12, "label_font_size": 10})
+        lift = (eye - corners) * 1e-3
+        fp = _quads(pv, corners + lift)
+        fp.cell_data[self._bar_title()] = vals
+        pl.add_mesh(fp, scalars=self._bar_title(), cmap="viridis", clim=clim, show_scalar_bar=False, pickable=False)
+        _title(pl, "scene: camera, frustum, pixel rays and footprints", "scene_title")
+        # from the side (the camera's right), a little behind and above: the eye, the rays and
+        # the surface they meet all in view
+        focus = 0.5 * (eye + centres.mean(axis=0))
+        view_eye = focus + (2.0 * np.asarray(cam.right) + 0.55 * np.asarray(cam.true_up) - 0.4 * np.asarray(cam.forward)) * reach
+        pl.camera_position = [tuple(view_eye), tuple(focus), tuple(cam.true_up)]
+        pl.reset_camera_clipping_range()
+        self._scene_clim = clim
+
+    def _bar_title(self):
+        return "trilinear LOD" if self.colour_by == "lod" else "log2 anisotropy"
+
+    def _draw_closeup(self, fp: Footprint):
+        pv, pl, cam = self.pv, self.plotter, self.scene.camera
+        pl.subplot(0, 3)
+        if not getattr(self, "_closeup_objects", False):
+            self._draw_objects()
+            self._closeup_objects = True
+        k = self.neighbours
+        c0, r0 = fp.col, fp.row
+        around = [(c, r) for r in range(r0 - k, r0 + k + 1) for c in range(c0 - k, c0 + k + 1)
+                  if 0 <= c < cam.width and 0 <= r < cam.height and self.frags.mask[r, c]]
+        lattice, _ = pixel_footprints(self.scene, around, self.frags, self.maps)
+        p = cam.to_camera(fp.corners)
+        normal = cam.to_world(np.cross(p[1] - p[0], p[3] - p[0])[None])[0] - np.asarray(cam.position)
+        normal /= np.linalg.norm(normal)
+        eye = np.asarray(cam.position, float)
+        centre = fp.corners.mean(axis=0)
+        if normal @ (eye - centre) < 0:
+            normal = -normal
+        size = float(np.abs((lattice.reshape(-1, 3) - centre)).max()) if len(lattice) else 1.0
+        lift = normal * size * 2e-3
+        lat = _quads(pv, lattice + lift)
+        pl.add_mesh(lat, style="wireframe", color=SKY, line_width=2, name="lattice", pickable=False)
+        quad = _quads(pv, fp.corners[None] + 2 * lift)
+        pl.add_mesh(quad, color=ORANGE, opacity=0.55, show_edges=True, edge_color=ORANGE, line_width=3, name="selected_quad",
+                    pickable=False)
+        value = fp.colour_value(self.colour_by)
+        _title(pl, f"close-up: footprints of pixel ({c0}, {r0}) (orange) and its neighbours\n{self._bar_title()} {value:.2f}",
+               "closeup_title")
+        # look along the surface normal, 'up' towards the footprint of the pixel above (farther away)
+        up = fp.corners[0] + fp.corners[1] - fp.corners[2] - fp.corners[3]
+        up -= normal * (up @ normal)
+        pl.camera_position = [tuple(centre + normal * size * 10), tuple(centre), tuple(up / max(np.linalg.norm(up), 1e-300))]
+        pl.enable_parallel_projection()
+        pl.camera.parallel_scale = size * 1.15
+        pl.reset_camera_clipping_range()
+
+    # -- bottom row ------------------------------------------------------------------------
+    def _draw_texture_panels(self, fp: Footprint):
+        pv, pl = self.pv, self.plotter
+        c, j = fp.centre, fp.jacobian
+        ex, ey = j[:, 0], j[:, 1]
+        para = c + np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) @ np.stack([ex, ey])
+        ang = np.linspace(0, 2 * np.pi, 97)[:-1]
+        ellipse = c + 0.5 * (np.outer(np.cos(ang), ex) + np.outer(np.sin(ang), ey))
+        unit = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+        square = c + unit * 2.0 ** fp.lod
+        rect = c + unit * [2.0 ** fp.lod_uv[0], 2.0 ** fp.lod_uv[1]]
+        probe_side = 2.0 ** fp.probe_lod
+        ewa_pts, ewa_w, ewa_curves, ewa_level = np.zeros((0, 2)), np.zeros(0), [], 0
+        for entry in fp.ewa:
+            lw, lh = fp.texture.mip(fp.options.linear_light).size(entry["level"])
+            sx, sy = fp.texture.width / lw, fp.texture.height / lh
+            ewa_pts = np.vstack([ewa_pts, np.stack([(entry["s"] + 0.5) * sx, (entry["t"] + 0.5) * sy], 1)])
+            ewa_w = np.concatenate([ewa_w, entry["weight"]])
+        if fp.ewa:
+            ewa_level = fp.ewa[0]["level"]
+            ewa_curves = [(_ewa_contour(fp, entry), GREEN if k == 0 else YELLOW, 3 if k == 0 else 2) for k, entry in enumerate(fp.ewa)]
+        stack = [fp.quad, para, square, rect, fp.probes + probe_side / 2, fp.probes - probe_side / 2]
+        if len(ewa_pts):
+            stack.append(ewa_pts)
+        pts = np.vstack(stack)
+        extent = max(float(np.ptp(pts, axis=0).max()), 4.0) * 0.6
+        lo, hi = c - extent, c + extent
+        il = int(math.floor(fp.lod))
+        lu, lv = (int(math.floor(x)) for x in fp.lod_uv)
+        base = _grid_level(2 * extent)
+        mip_level = max(_grid_level(2 * extent), il)
+        grids = [(base, base), (mip_level, mip_level),
+                 (max(lu, base), max(lv, base)),
+                 (max(int(math.floor(fp.probe_lod)), base),) * 2, (max(ewa_level, base),) * 2]
+        q = fp.texture.mip(fp.options.linear_light).n_levels - 1
+        rip = fp.texture.rip(fp.options.linear_light)
+        grids = [(min(a, rip.n_levels_u - 1), min(b, rip.n_levels_v - 1)) if k == 2 else (min(a, q), min(b, q))
+                 for k, (a, b) in enumerate(grids)]
+        titles = [f"{self.TEXTURE_PANELS[0]}\nJ columns {np.hypot(*ex):.2f} and {np.hypot(*ey):.2f} texels",
+                  f"{self.TEXTURE_PANELS[1]}\nlevel {fp.lod:.2f} (blends {il} and {min(il + 1, q)})",
+                  f"{self.TEXTURE_PANELS[2]}\nlevels ({fp.lod_uv[0]:.2f}, {fp.lod_uv[1]:.2f})",
+                  f"{self.TEXTURE_PANELS[3]}\n{len(fp.probes)} at level {fp.probe_lod:.2f}, anisotropy {fp.anisotropy:.2f}",
+                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}, {len(ewa_w)} texels (2 levels)" if len(fp.ewa) > 1 else
+                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}, {len(ewa_w)} texels" if fp.ewa else
+                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}: coarsest level or degenerate axis, one texel"]
+        for k in range(5):
+            pl.subplot(1, k)
+            g = _level_grid(pv, fp, grids[k], lo, hi)
+            pl.add_mesh(g, scalars="texel", cmap="gray", clim=(0, 1), show_edges=True, edge_color="#9a9a9a", show_scalar_bar=False,
+                        opacity=0.55, name="grid", pickable=False, lighting=False)
+            curves = {0: [(fp.quad, ORANGE, 4), (para, BLUE, 2), (ellipse, GREEN, 2)],
+                      1: [(fp.quad, ORANGE, 2), (square, BLUE, 4)],
+                      2: [(fp.quad, ORANGE, 2), (rect, BLUE, 4)],
+                      3: [(fp.quad, ORANGE, 2)] + [(p + unit * probe_side, SKY, 1) for p in fp.probes[:64]],
+                      4: [(fp.quad, ORANGE, 2)] + ewa_curves}[k]
+            for i in range(80):
+                pl.renderer.remove_actor(f"curve{i}")
+            for i, (cpts, colour, width) in enumerate(curves):
+                pl.add_mesh(_polyline(pv, cpts, z=-0.02), color=colour, line_width=width, name=f"curve{i}", pickable=False)
+            if k == 3:
+                pl.add_mesh(pv.PolyData(np.column_stack([fp.probes, np.full(len(fp.probes), -0.03)])), color=PINK, point_size=12,
+                            render_points_as_spheres=True, name="probes", pickable=False)
+            if k == 4:
+                if len(ewa_w):
+                    ew = pv.PolyData(np.column_stack([ewa_pts, np.full(len(ewa_pts), -0.03)]))
+                    ew.point_data["weight"] = ewa_w
+                    pl.add_mesh(ew, scalars="weight", cmap="viridis", point_size=9, render_points_as_spheres=True, show_scalar_bar=False,
+                                name="ewa", pickable=False)
+                else:
+                    pl.renderer.remove_actor("ewa")
+            _title(pl, titles[k] + f"\n(texel grid: level {grids[k][0] if grids[k][0] == grids[k][1] else grids[k]})", "title")
+            pl.enable_parallel_projection()
+            pl.camera.up = (0, -1, 0)  # seen from -z with v (rows) downwards, like the image; u to the right
+            pl.camera.focal_point = (c[0], c[1], 0.0)
+            pl.camera.position = (c[0], c[1], -extent * 10)
+            pl.camera.parallel_scale = extent
+            pl.reset_camera_clipping_range()
+
+    # -- selection -------------------------------------------------------------------------
+    def select(self, col: int, row: int) -> Footprint:
+        """Select pixel (col, row): redraw its marker, close-up and texture panels."""
+        fp = footprint(self.scene, int(col), int(row), self.frags, self.options)
+        self.selected, self.footprint = (int(col), int(row)), fp
+        pl = self.plotter
+        pl.subplot(0, 0)
+        pl.add_mesh(_polyline(self.pv, [[col, -row], [col + 1, -row], [col + 1, -row - 1], [col, -row - 1]], z=0.5), color=ORANGE,
+                    line_width=3, name="marker", pickable=False)
+        s = 4.0
+        pl.add_mesh(_polyline(self.pv, [[col - s, -row + s], [col + 1 + s, -row + s], [col + 1 + s, -row - 1 - s], [col - s, -row - 1 - s]],
+                              z=0.5), color=YELLOW, line_width=2, name="marker_ring", pickable=False)
+        self._draw_closeup(fp)
+        self._draw_texture_panels(fp)
+        pl.subplot(0, 0)
+        return fp
+
+    def pixel_at(self, point):
+        """The image pixel (col, row) under a world point of the image panel, or None."""
+        col, row = int(math.floor(point[0])), int(math.floor(-point[1]))
+        cam = self.scene.camera
+        return (col, row) if 0 <= col < cam.width and 0 <= row < cam.height else None
+
+    def _on_pick(self, point, picker=None):
+        hit = self.pixel_at(point)
+        if hit is None:
+            return
+        if not self.frags.mask[hit[1], hit[0]]:
+            self.plotter.subplot(0, 0)
+            _title(self.plotter, f"pixel {hit[0]},{hit[1]} shows the background: click the surface", "image_title")
+            return
+        self.select(*hit)
+        self.plotter.render()
+
+    # -- output ----------------------------------------------------------------------------
+    def screenshot(self, path) -> Path:
+        """Render off screen to a PNG, written atomically."""
+        path = Path(path)
+        if path.suffix.lower() != ".png":
+            raise ViewError(f"--screenshot must be a .png file, got {str(path)!r}")
+        return _atomic(path, lambda tmp: self.plotter.screenshot(str(tmp)))
+
+    def export_html(self, path) -> Path:
+        """An interactive vtk.js page of all panels (trame-pyvista's ``export_html``), written
+        atomically. vtk.js does not carry the 2D titles; the page's own text should name the panels."""
+        path = Path(path)
+        if path.suffix.lower() != ".html":
+            raise ViewError(f"--html must be an .html file, got {str(path)!r}")
+        try:
+            trame = self.plotter.trame
+        except (AttributeError, ImportError) as e:  # pragma: no cover - trame-pyvista is a dependency
+            raise ViewError(f"--html needs trame-pyvista (pip install trame-pyvista): {e}") from None
+        return _atomic(path, lambda tmp: trame.export_html(str(tmp)))
+
+    def show(self):
+        self.plotter.show()
+
+    def close(self):
+        self.plotter.close()
+
+
+def _atomic(path: Path, write) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return path
