@@ -30,7 +30,7 @@ def test_report_is_self_contained_with_png_and_svg_beside_it(report):
     assert not re.search(r'(src|href)="https?://', html), "the report must not need the network"
     assert html.count('src="data:image/png;base64,') >= 10
     figdir = report.parent / "tiny_figures"
-    pngs = sorted(figdir.glob("*.png"))
+    pngs = sorted(p for p in figdir.glob("*.png") if p.stem != "footprints")  # the 3D views' screenshot has no SVG
     assert len(pngs) >= 10 and all(p.with_suffix(".svg").stat().st_size > 0 for p in pngs)
     for section in ("Which filter wins where", "Pareto", "Method notes", "Environment and versions", "4/3", "CIEDE2000", "Heckbert"):
         assert section in html, section
@@ -51,6 +51,59 @@ def test_report_renders_in_headless_chromium(report, tmp_path):
     assert shot.stat().st_size > 50_000  # a real page, not a blank one
 
 
-def test_report_errors(tmp_path):
+def test_report_errors(tmp_path, capsys):
     assert main(["report", str(tmp_path / "none"), "-o", str(tmp_path / "r.html")]) == 2
     assert main(["report", str(tmp_path), "-o", str(tmp_path / "r.pdf")]) == 2
+    # a study without the metrics the report is built on: a clear error naming them
+    study = parse_study({"axes": {"distance": [2.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [32], "checks": [4],
+                                  "resolution": [32]},
+                         "filters": [{"name": "bilinear"}, {"name": "reference"}],
+                         "metrics": {"compute": ["rmse"], "repeats": 1}}, name="few")
+    run_study(study, tmp_path / "results", workers=1, progress=False)
+    capsys.readouterr()
+    assert main(["report", str(tmp_path / "results"), "-o", str(tmp_path / "r.html")]) == 2
+    err = capsys.readouterr().err
+    assert "aliasing_error" in err and "blur" in err and "[metrics] compute" in err
+
+
+def test_report_embeds_the_footprint_views(report):
+    """The 3D views of the report's scenario: an off-screen PNG inline, and the vtk.js page
+    embedded (base64, opened on request) and saved beside the report."""
+    import base64
+
+    html = report.read_text()
+    assert 'id="footprints"' in html and "No 3D views" not in html
+    b64 = re.search(r'<script type="application/octet-stream" id="views-page">(.*?)</script>', html, re.S).group(1).strip()
+    page = base64.b64decode(b64).decode()
+    assert page == (report.parent / "tiny_figures" / "footprints.html").read_text()
+    assert "vtk" in page.lower() and len(page) > 100_000
+    assert (report.parent / "tiny_figures" / "footprints.png").stat().st_size > 10_000
+
+
+@needs_chromium
+def test_report_opens_its_interactive_views_in_chromium(report, tmp_path):
+    """With #interactive-views the report's own script decodes the embedded page into an iframe."""
+    from conftest import WEBGL_FLAGS
+
+    dom = chromium(report.resolve().as_uri() + "#interactive-views", tmp_path / "u", *WEBGL_FLAGS, "--virtual-time-budget=10000",
+                   "--dump-dom")
+    frame = re.search(r'<iframe id="views-frame"[^>]*srcdoc="([^"]{0,200})', dom.stdout)
+    assert frame, dom.stderr[-2000:]
+    assert frame.group(1).lower().startswith("&lt;!doctype html&gt;")
+    errors = [line for line in dom.stderr.splitlines() if "CONSOLE" in line and "Uncaught" in line]
+    assert not errors, errors
+
+
+def test_report_without_3d_views_says_why(tmp_path, monkeypatch):
+    """Where VTK cannot render off screen the report is still written, and says what to install."""
+    from aliasing.report import views
+
+    assert "error" in views.render_report_views({"camera": {"fov_y": "wide"}}, tmp_path / "f")  # a failing child process
+    monkeypatch.setattr(views, "render_report_views", lambda *a, **k: {"error": "VTK could not render (test)"})
+    study = parse_study({"axes": {"distance": [2.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [32], "checks": [4],
+                                  "resolution": [32]},
+                         "filters": [{"name": "bilinear"}, {"name": "reference"}],
+                         "metrics": {"compute": ["aliasing_error", "blur", "rmse"], "repeats": 1}}, name="noviews")
+    run_study(study, tmp_path / "results", workers=1, progress=False)
+    assert main(["report", str(tmp_path / "results"), "-o", str(tmp_path / "r.html")]) == 0
+    assert "No 3D views in this report: VTK could not render (test)" in (tmp_path / "r.html").read_text()

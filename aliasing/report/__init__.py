@@ -23,6 +23,9 @@ from aliasing.errors import AliasingError
 __all__ = ["write_report", "ReportError"]
 
 
+REQUIRED_METRICS = ("aliasing_error", "blur", "rmse")
+
+
 class ReportError(AliasingError, ValueError):
     """A report cannot be written (no results, bad output path)."""
 
@@ -108,6 +111,10 @@ def write_report(results_dir, out_html) -> Path:
     if not sp.is_file():
         raise ReportError(f"{str(sp)!r} is missing: {results_dir} is not a study's results directory")
     study = json.loads(sp.read_text())
+    missing = [m for m in REQUIRED_METRICS if m not in df.columns]
+    if missing:
+        raise ReportError(f"the report is built on the metrics {', '.join(REQUIRED_METRICS)}; this study lacks {', '.join(missing)}: "
+                          f"add them to the study's [metrics] compute list and run it again")
     out.parent.mkdir(parents=True, exist_ok=True)
     figdir = out.parent / f"{out.stem}_figures"
     figdir.mkdir(exist_ok=True)
@@ -141,6 +148,28 @@ def write_report(results_dir, out_html) -> Path:
     add("ablation", F.pair_figure(abl, "MIP levels averaged in linear light against encoded values (sRGB checker)"),
         "Averaging sRGB-encoded values darkens the far field: a black/white checker should average to 0.5 linear (188 in 8-bit sRGB), not 0.214 (128).")
 
+    # the 3D footprint views of the same scenario (a child process: see render_report_views)
+    from aliasing.report.views import render_report_views
+
+    sc = study["scene"]
+    scene_data = {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": sc["fov_y"],
+                             "resolution": [256, 256], "near": 0.01, "far": 1000.0},
+                  "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
+                  "objects": [{"type": "checker_plane", "texture": "checker", "size": sc["plane_size"], "repeats": sc["repeats"],
+                               "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
+                               "rotation": float(scenario["rotation"])}],
+                  "render": {"filter": "bilinear"}}
+    views = render_report_views(scene_data, figdir)
+    if "error" not in views:
+        views["src"] = _img(Path(views["png"]).read_bytes())
+        views["page_b64"] = base64.b64encode(Path(views["html"]).read_bytes()).decode()
+        views["file"] = f"{figdir.name}/{Path(views['png']).name}"
+        views["page"] = f"{figdir.name}/{Path(views['html']).name}"
+    else:
+        import sys
+
+        print(f"report: no 3D footprint views: {views['error']}", file=sys.stderr)
+
     # summary: per obliquity, the best filter by aliasing error, by blur and the fastest adequate one
     summary = []
     for o, g in cand.groupby("obliquity"):
@@ -164,11 +193,11 @@ def write_report(results_dir, out_html) -> Path:
     import pandas
 
     env.update(matplotlib=matplotlib.__version__, pandas=pandas.__version__, jinja2=jinja2.__version__)
-    loader = jinja2.Environment(loader=jinja2.PackageLoader("aliasing.report", "templates"), autoescape=jinja2.select_autoescape(["html"]))
+    loader = jinja2.Environment(loader=jinja2.PackageLoader("aliasing.report", "templates"), autoescape=jinja2.select_autoescape(["html", "html.j2"]))
     html = loader.get_template("report.html.j2").render(
         title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary,
         table=table.reset_index().to_dict("records"), on_front=on_front.to_dict(), metrics_doc=inspect.getdoc(metrics_mod),
-        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), env=env, scenario=scenario,
+        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), env=env, scenario=scenario, views=views,
         generated=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), build_s=f"{time.perf_counter() - t0:.1f}")
     write_atomic(out, html)
     return out

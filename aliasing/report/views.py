@@ -22,12 +22,12 @@ from __future__ import annotations
 
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
+from aliasing.atomic import atomic_path
 from aliasing.errors import AliasingError
 from aliasing.filters import FilterOptions, get_filter
 from aliasing.filters.aniso import probe_offset, probe_setup
@@ -555,7 +555,9 @@ class FootprintViews:
         path = Path(path)
         if path.suffix.lower() != ".png":
             raise ViewError(f"--screenshot must be a .png file, got {str(path)!r}")
-        return _atomic(path, lambda tmp: self.plotter.screenshot(str(tmp)))
+        with atomic_path(path) as tmp:
+            self.plotter.screenshot(tmp)
+        return path
 
     def export_html(self, path) -> Path:
         """An interactive vtk.js page of all panels (trame-pyvista's ``export_html``), written
@@ -567,7 +569,9 @@ class FootprintViews:
             trame = self.plotter.trame
         except (AttributeError, ImportError) as e:  # pragma: no cover - trame-pyvista is a dependency
             raise ViewError(f"--html needs trame-pyvista (pip install trame-pyvista): {e}") from None
-        return _atomic(path, lambda tmp: trame.export_html(str(tmp)))
+        with atomic_path(path) as tmp:
+            trame.export_html(tmp)
+        return path
 
     def show(self):
         self.plotter.show()
@@ -576,14 +580,52 @@ class FootprintViews:
         self.plotter.close()
 
 
-def _atomic(path: Path, write) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.stem}.", suffix=path.suffix)
-    os.close(fd)
+# -- the report's views ----------------------------------------------------------------------
+VIEW_TIMEOUT_S = 180
+
+
+def render_report_views(scene_data: dict, out_dir, *, stem: str = "footprints", window_size=(1800, 1000)) -> dict:
+    """The footprint views of a scene (given as a parsed-TOML mapping) for a report, rendered in a
+    child process so that a machine whose VTK cannot render off screen (no EGL/GL libraries)
+    costs the report its views, not the report: ``{"png", "html", "pixel"}`` paths and the
+    selected pixel, or ``{"error": why}``."""
+    import json
+    import subprocess
+    import sys
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    job = {"scene": scene_data, "png": str(out_dir / f"{stem}.png"), "html": str(out_dir / f"{stem}.html"), "window": list(window_size)}
     try:
-        write(tmp)
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-    return path
+        proc = subprocess.run([sys.executable, "-m", "aliasing.report.views"], input=json.dumps(job), capture_output=True, text=True,
+                              timeout=VIEW_TIMEOUT_S, env={**os.environ, "PYVISTA_OFF_SCREEN": "true"})
+    except subprocess.TimeoutExpired:
+        return {"error": f"the 3D views took over {VIEW_TIMEOUT_S} s to render"}
+    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
+    if proc.returncode != 0 or not lines:
+        tail = " ".join((proc.stderr or "").strip().splitlines()[-3:])[-400:]
+        return {"error": f"VTK could not render the 3D views off screen here (exit {proc.returncode}: {tail}); "
+                         "install Mesa's EGL and GL drivers (apt-get install libegl1 libgl1-mesa-dri) and write the report again"}
+    return json.loads(lines[-1])
+
+
+def _report_job():
+    """Child process of `render_report_views`: a JSON job on stdin, a JSON answer on stdout."""
+    import json
+    import sys
+
+    from aliasing.scene import parse_scene
+
+    job = json.loads(sys.stdin.read())
+    pv = _pv()
+    pv.OFF_SCREEN = True
+    views = FootprintViews(parse_scene(job["scene"], source="<report scenario>"), off_screen=True, window_size=tuple(job["window"]))
+    views.screenshot(job["png"])
+    views.export_html(job["html"])
+    print(json.dumps({"png": job["png"], "html": job["html"], "pixel": list(views.selected), "lod": views.footprint.lod,
+                      "anisotropy": views.footprint.anisotropy}))
+    views.close()
+
+
+if __name__ == "__main__":
+    _report_job()

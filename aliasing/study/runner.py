@@ -21,14 +21,14 @@ import fcntl
 import json
 import os
 import sys
-import tempfile
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 import numpy as np
+
+from aliasing.atomic import atomic_path, write_atomic
 
 if TYPE_CHECKING:
     import pandas
@@ -41,20 +41,6 @@ __all__ = ["run_study", "write_atomic", "load_results", "ResultsError"]
 
 class ResultsError(AliasingError, OSError):
     """The results directory cannot be used (read-only, locked by another study, corrupt)."""
-
-
-def write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=str(path.parent))
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
 
 
 def _prepare(out: Path):
@@ -187,14 +173,8 @@ def _table(out: Path, keys) -> "pandas.DataFrame":
             if all(isinstance(v, (int, float)) for v in vals):
                 df[col] = vals.astype(float)
     write_atomic(out / "results.csv", df.to_csv(index=False))
-    fd, tmp = tempfile.mkstemp(prefix=".results.", suffix=".parquet", dir=str(out))
-    os.close(fd)
-    try:
+    with atomic_path(out / "results.parquet") as tmp:
         df.to_parquet(tmp, index=False)
-        os.replace(tmp, out / "results.parquet")
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return df
 
 

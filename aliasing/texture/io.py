@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 import OpenImageIO as oiio
 
+from aliasing.atomic import atomic_path
 from aliasing.errors import TextureError
 from aliasing.texture.colour_space import encode
 from aliasing.texture.texture import Texture
@@ -88,9 +87,7 @@ def write_image(path, linear: np.ndarray) -> Path:
         space = "sRGB"
     spec = oiio.ImageSpec(w, h, c, fmt)
     spec.attribute("oiio:ColorSpace", space)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.stem}.", suffix=p.suffix, dir=str(p.parent))
-    os.close(fd)
-    try:
+    with atomic_path(p) as tmp:
         out = oiio.ImageOutput.create(tmp)
         if out is None:
             raise TextureError(f"OpenImageIO cannot write {ext!r} files: {oiio.geterror()}; use .png, .exr or .tif")
@@ -99,11 +96,4 @@ def write_image(path, linear: np.ndarray) -> Path:
         out.close()
         if not ok:
             raise TextureError(f"writing {str(p)!r} failed: {err}")
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the file ordinary permissions
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
     return p
