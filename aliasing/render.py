@@ -8,15 +8,19 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aliasing.filters import FILTERS, FUSED_SHADERS, get_filter
+from aliasing.filters._mip import shade_pixels_mip
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
-from aliasing.raster.fragments import gather_rows, scatter_rows
+from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
 __all__ = ["Frame", "render", "shade", "METHODS", "check_method"]
 
 #: What ``render`` accepts as a filter: every registered filter and the ground-truth reference.
 METHODS = tuple(FILTERS) + ("reference",)
+
+
+FUSED_MIP = {"trilinear": False, "mip_nearest": True}  # filter -> nearest level; shaded by shade_pixels_mip
 
 
 def check_method(name: str) -> str:
@@ -58,14 +62,19 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     sample = get_filter(filter_name)
     h, w = fragments.shape
     image = np.empty((h, w, 3))
-    image[...] = np.asarray(background, dtype=np.float64)
+    fill_uncovered(image, fragments.mask, np.asarray(background, dtype=np.float64))  # every covered pixel is shaded below
     ids = fragments.object_id
+    if len(textures) > 1 and fragments.mask.any() and int(ids.max()) >= len(textures):
+        raise ValueError(f"shade() needs one texture per object: got {len(textures)} textures for {int(ids.max()) + 1} objects")
     for k, tex in enumerate(textures):
         idx = fragments.pixel_indices(ids == k if len(textures) > 1 else None)
         if not len(idx):
             continue
         if filter_name in FUSED_SHADERS:
             FUSED_SHADERS[filter_name](tex, fragments.uv, idx, image)
+            continue
+        if filter_name in FUSED_MIP and options.derivatives == "exact" and shade_pixels_mip(
+                tex, fragments, idx, image, options, nearest=FUSED_MIP[filter_name], diagnostics=diagnostics):
             continue
         if options.derivatives == "quad":
             if meshes is None or camera is None:

@@ -143,3 +143,34 @@ def test_quad_derivatives_are_differences_of_the_exact_map(obliquity):
     for q in np.unique(key)[:50]:
         sel = key == q
         np.testing.assert_allclose(quad[sel], np.broadcast_to(quad[sel][0], quad[sel].shape), rtol=1e-9)  # (both triangles of the plane: same map up to rounding)
+
+
+@pytest.mark.parametrize("name", ["trilinear", "mip_nearest"])
+@pytest.mark.parametrize("channels", [1, 3, 4])
+def test_fused_render_pass_equals_the_public_filter(rng, name, channels):
+    """The renderer's fused MIP pass (LOD from the uv Jacobian buffer in place, lookups written
+    straight into the image) gives the colours and diagnostics of ``sample`` on the gathered uv
+    and Jacobians, to rounding: the two compiled copies of the LOD arithmetic may contract
+    multiply-adds differently, a few ulps of lambda (1e-15) and so of the colours, whose slope in
+    lambda is below 1. 4-channel textures take the unfused path."""
+    from aliasing.camera import Camera
+    from aliasing.filters import FilterOptions, get_filter
+    from aliasing.geometry import checker_plane
+    from aliasing.raster import rasterize
+    from aliasing.render import shade
+    from aliasing.texture import Texture
+
+    cam = Camera(width=96, height=80, fov_y=60.0, near=0.01, far=100.0)
+    mesh = checker_plane(cam, size=10.0, repeats=4.0, distance=3.0, obliquity=70.0, rotation=20.0)
+    frags = rasterize([mesh], cam)
+    tex = Texture(rng.random((64, 48, channels)), wrap="mirror")
+    opts = FilterOptions(lod_bias=0.3, min_lod=0.2)
+    d_fused = {}
+    img = shade(frags, [tex], name, opts, (0.1, 0.2, 0.3), diagnostics=d_fused)
+    d_ref = {}
+    want = get_filter(name)(tex, frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height), options=opts, diagnostics=d_ref)
+    want = np.repeat(want, 3, axis=1) if channels == 1 else want[:, :3]
+    np.testing.assert_allclose(img[frags.mask], want, rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(img[~frags.mask], np.broadcast_to([0.1, 0.2, 0.3], img[~frags.mask].shape))
+    np.testing.assert_allclose(d_fused["lod"], d_ref["lod"], rtol=0, atol=1e-14)
+    np.testing.assert_array_equal(d_fused["texels"], d_ref["texels"])

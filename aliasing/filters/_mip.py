@@ -9,10 +9,10 @@ from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
 from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
-from aliasing.filters.lod import lod
+from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, lod, rho_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level"]
+__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level"]
 
 
 @njit(cache=True, inline="always")
@@ -59,13 +59,45 @@ def _mip_kernel(buf, off, widths, heights, uv, lam, mode, border, nearest, out):
     for k in prange(uv.shape[0]):
         for ch in range(nc):
             out[k, ch] = 0.0
-        if nearest:
-            bilinear_in_level(buf, off, widths, heights, nc, nearest_level(lam[k], q), uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
-        else:
-            d1, d2, f = linear_levels(lam[k], q)
-            bilinear_in_level(buf, off, widths, heights, nc, d1, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0 - f)
-            if f > 0.0:
-                bilinear_in_level(buf, off, widths, heights, nc, d2, uv[k, 0], uv[k, 1], mode, border, out[k], f)
+        _blend_levels(buf, off, widths, heights, nc, q, uv[k, 0], uv[k, 1], lam[k], mode, border, nearest, out[k])
+
+
+@njit(cache=True, inline="always")
+def _blend_levels(buf, off, widths, heights, nc, q, u, v, lam, mode, border, nearest, out):
+    """out[:nc] += the MIP lookup at (u, v) and lambda: one level (nearest) or two blended."""
+    if nearest:
+        bilinear_in_level(buf, off, widths, heights, nc, nearest_level(lam, q), u, v, mode, border, out, 1.0)
+    else:
+        d1, d2, f = linear_levels(lam, q)
+        bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, out, 1.0 - f)
+        if f > 0.0:
+            bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, out, f)
+
+
+@njit(cache=True, parallel=True)
+def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
+    """lambda (clamped to q) for flat pixel indices straight from the (H, W, 2, 2) uv Jacobian
+    buffer, scaled to texels per pixel on the fly: no (N, 2, 2) copy."""
+    flat = duv.reshape(-1, 2, 2)
+    for k in prange(idx.shape[0]):
+        p = idx[k]
+        rho = rho_of(flat[p, 0, 0] * w0, flat[p, 0, 1] * w0, flat[p, 1, 0] * h0, flat[p, 1, 1] * h0, rule, 1.0)
+        lam[k] = min(lambda_of(rho, bias, min_lod, max_lod), q)
+
+
+@njit(cache=True, parallel=True)
+def _mip_pixels(buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
+    width = image.shape[1]
+    q = off.shape[0] - 1
+    for k in prange(idx.shape[0]):
+        r = idx[k] // width
+        c = idx[k] - r * width
+        px = image[r, c]
+        for ch in range(nc):
+            px[ch] = 0.0
+        _blend_levels(buf, off, widths, heights, nc, q, uv_image[r, c, 0], uv_image[r, c, 1], lam[k], mode, border, nearest, px)
+        for ch in range(nc, px.shape[0]):
+            px[ch] = px[0]  # grey textures fill every channel
 
 
 def top_level(lam_max: float, q: int) -> int:
@@ -88,11 +120,41 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=Non
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
     lam = np.minimum(lod(jac, options), float(q))  # clamp to the coarsest level: finite
-    top = 0 if not len(lam) else (int(nearest_level(lam.max(), q)) if nearest else top_level(lam.max(), q))
-    buf, off, widths, heights = pyr.packed(top)
+    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
     out = np.empty((len(uv), texture.channels))
     _mip_kernel(buf, off, widths, heights, uv, lam, texture.wrap_code, texture.border_linear, nearest, out)
+    _diagnose(diagnostics, lam, q, nearest)
+    return out, lam
+
+
+def _packed_for(pyr, lam, nearest):
+    """The packed levels up to the coarsest one ``lam`` asks for (only those are built)."""
+    q = pyr.n_levels - 1
+    top = 0 if not len(lam) else (int(nearest_level(lam.max(), q)) if nearest else top_level(lam.max(), q))
+    return pyr.packed(top)
+
+
+def _diagnose(diagnostics, lam, q, nearest):
     if diagnostics is not None:
         two = (lam > 0) & (lam < q) & (lam != np.floor(lam)) & (not nearest)
         diagnostics.update(lod=lam, texels=np.where(two, 8, 4))
-    return out, lam
+
+
+def shade_pixels_mip(texture, fragments, idx, image, options, *, nearest: bool, diagnostics=None) -> bool:
+    """The renderer's fused MIP pass: ``image[pixel]`` = the trilinear (or nearest-level) lookup
+    for flat pixel indices ``idx``, the level of detail computed from the fragments' uv Jacobian
+    in place. The same lambda and lookups as `sample_mip` (equal to rounding, tested) with no per-pixel
+    Jacobian, uv or colour arrays in between. Returns False, doing nothing, where it does not
+    apply (a texture with more channels than the image, isotropic rules only)."""
+    if texture.channels > image.shape[2] or fragments.duv is None:
+        return False
+    pyr = texture.mip(options.linear_light)
+    q = pyr.n_levels - 1
+    lam = np.empty(len(idx))
+    _pixel_lods(fragments.duv, idx, float(texture.width), float(texture.height), LOD_RULE_CODES[options.lod_rule], options.lod_bias,
+                options.min_lod, options.max_lod, float(q), lam)
+    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
+    _mip_pixels(buf, off, widths, heights, texture.channels, fragments.uv, idx, lam, texture.wrap_code, texture.border_linear, nearest,
+                image)
+    _diagnose(diagnostics, lam, q, nearest)
+    return True

@@ -40,6 +40,15 @@ GL, MAJOR, VULKAN = LOD_RULE_CODES["gl"], LOD_RULE_CODES["major"], LOD_RULE_CODE
 @njit(cache=True, inline="always")
 def rho_of(j00, j01, j10, j11, rule, max_aniso):
     """The footprint scale rho of J by ``rule`` (see the module notes)."""
+    if rule == GL:
+        # max of the squared column lengths and one square root (two hypots cost a 1024^2 frame
+        # 3 ms); hypot only where the squares would overflow or underflow
+        sx = j00 * j00 + j10 * j10
+        sy = j01 * j01 + j11 * j11
+        m = max(sx, sy)
+        if 1e-300 < m < 1e300:
+            return math.sqrt(m)
+        return max(math.hypot(j00, j10), math.hypot(j01, j11))
     rx = math.hypot(j00, j10)  # hypot: no underflow to 0 for tiny footprints, no overflow
     ry = math.hypot(j01, j11)
     if rule == MAJOR:
@@ -47,10 +56,9 @@ def rho_of(j00, j01, j10, j11, rule, max_aniso):
         if s == 0.0:
             return 0.0
         a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
-        a = a00 * a00 + a01 * a01 + a10 * a10 + a11 * a11
-        det = a00 * a11 - a01 * a10
-        disc = math.sqrt(max(a * a - 4.0 * det * det, 0.0))
-        return s * math.sqrt(0.5 * (a + disc))
+        # sigma_max of a 2 x 2 matrix as a sum of two non-negative terms: no cancellation (the
+        # eigenvalue form sqrt((a + sqrt(a^2 - 4 det^2)) / 2) lost 1e-9 near equal singular values)
+        return s * 0.5 * (math.hypot(a00 + a11, a01 - a10) + math.hypot(a00 - a11, a01 + a10))
     hi = max(rx, ry)
     if rule == VULKAN:
         lo = min(rx, ry)

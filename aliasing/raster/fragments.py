@@ -71,6 +71,18 @@ def gather_jacobian(duv, idx, width, height):
 
 
 @njit(cache=True, parallel=True)
+def fill_uncovered(image, mask, colour):
+    """image[~mask] = colour, in parallel over rows (numpy's broadcast fill of a 1024^2 RGB
+    float64 frame was measured at 8 ms, single-threaded); covered pixels are left to the shader."""
+    h, w = mask.shape
+    for r in prange(h):
+        for c in range(w):
+            if not mask[r, c]:
+                for ch in range(image.shape[2]):
+                    image[r, c, ch] = colour[ch]
+
+
+@njit(cache=True, parallel=True)
 def gather_rows(values, idx):
     """values.reshape(-1, C)[idx] for flat pixel indices, in parallel (numpy's boolean gather is
     single-threaded and was measured at 18 ms for a 1024^2 uv buffer)."""
