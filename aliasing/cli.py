@@ -151,12 +151,18 @@ def _view(args) -> int:
     off = bool(args.screenshot or args.html)
     if not off and not os.environ.get("DISPLAY"):
         raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
-    views = FootprintViews(scene, pixels, grid=args.grid, colour_by=args.colour_by, off_screen=off, window_size=size)
+    def report(fp):
+        print(f"selected pixel {fp.col},{fp.row}: trilinear LOD {fp.lod:.2f}, RIP levels ({fp.lod_uv[0]:.2f}, {fp.lod_uv[1]:.2f}), "
+              f"anisotropy {fp.anisotropy:.2f}, {len(fp.probes)} aniso probes", file=sys.stderr, flush=True)
+
+    views = FootprintViews(scene, pixels, grid=args.grid, colour_by=args.colour_by, off_screen=off, window_size=size,
+                           on_select=None if off else report)
     if args.html:
         print(f"interactive view -> {views.export_html(args.html)}", file=sys.stderr)
     if args.screenshot:
         print(f"views -> {views.screenshot(args.screenshot)}", file=sys.stderr)
     if not off:
+        print("click a pixel of the image (top left) to see its footprint; close the window to quit", file=sys.stderr, flush=True)
         views.show()
     views.close()
     return 0

@@ -2,7 +2,12 @@
 (pytest-pyvista), picking through VTK's interactor, and the vtk.js page in headless Chromium."""
 
 import math
+import os
 import re
+import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -20,9 +25,9 @@ SCENE = ROOT / "studies" / "oblique_plane.toml"
 # Image regression thresholds for pyvista.compare_images (vtkImageDifference's error summed over
 # the image, as pytest-pyvista uses it). Measured 2026-12-13 on this view at WINDOW (VTK 9.7.2,
 # EGL, Mesa llvmpipe), see test_image_thresholds_separate_noise_from_change: rendering the same
-# view again differs by 0.0; colouring by anisotropy instead of LOD (only the scene panel's rays
-# and footprints change colour) by 87; a LOD bias of 0.1 by 2945; one pixel row down by 20239.
-# Failing at pytest-pyvista's default 500 catches every numerical change tried (6x margin below
+# view again differs by 0.0; colouring by anisotropy instead of LOD (only the scene panel's ray
+# and footprint change colour) by 193; a LOD bias of 0.1 by 2620; one pixel row down by 12635.
+# Failing at pytest-pyvista's default 500 catches every numerical change tried (5x margin below
 # the smallest); warning at 50 flags a colour-only change too.
 WINDOW = (1200, 700)
 ERROR_VALUE, WARNING_VALUE = 500.0, 50.0
@@ -171,3 +176,61 @@ def test_view_cli(tmp_path):
     for bad in (["--pixel", "10,10"], ["--pixel", "a,b"], ["--pixel", "9999,1"], ["--window", "10x10"], ["--grid", "-1"]):
         assert main(["view", str(SCENE), *bad, "--screenshot", str(out)]) == 2, bad
     assert main(["view", str(SCENE), "--screenshot", str(tmp_path / "v.jpg")]) == 2
+
+
+XVFB, XDOTOOL = shutil.which("Xvfb"), shutil.which("xdotool")
+
+
+@pytest.mark.skipif(XVFB is None or XDOTOOL is None, reason="Debian's xvfb and xdotool are not installed (.ci/run installs them)")
+def test_interactive_window_picks_a_pixel_on_a_virtual_screen(scene, tmp_path):
+    """`aliasing view` in a real window (Xvfb, Mesa's GLX on the CPU): a mouse click on image
+    pixel (200, 400), sent by xdotool, selects it (the window reports each selection on stderr).
+    Where the click lands is computed from the same layout off screen; one screen pixel spans 1.5
+    image pixels at this size, so the selection is checked to within 3 pixels."""
+    v = _views(scene)
+    pl = v.plotter
+    pl.render()
+    ren = pl.renderers[0]
+    ren.SetWorldPoint(200.5, -400.5, 0.0, 1.0)
+    ren.WorldToDisplay()
+    dx, dy, _ = ren.GetDisplayPoint()
+    x, y = int(round(dx)), int(round(WINDOW[1] - dy))  # X11 counts rows from the top
+    pl.close()
+    display = f":{100 + os.getpid() % 400}"
+    xvfb = subprocess.Popen([XVFB, display, "-screen", "0", f"{WINDOW[0] + 100}x{WINDOW[1] + 100}x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    env = {**os.environ, "DISPLAY": display}
+    env.pop("PYVISTA_OFF_SCREEN", None)
+    view = None
+    try:
+        time.sleep(1.0)
+        view = subprocess.Popen([sys.executable, "-m", "aliasing.cli", "view", str(SCENE), "--window", f"{WINDOW[0]}x{WINDOW[1]}"],
+                                env=env, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        selections = []
+
+        def next_selection(timeout):
+            end = time.time() + timeout
+            while time.time() < end:
+                line = view.stderr.readline()
+                if not line and view.poll() is not None:
+                    break
+                m = re.match(r"selected pixel (\d+),(\d+)", line)
+                if m:
+                    selections.append((int(m.group(1)), int(m.group(2))))
+                    return selections[-1]
+            pytest.fail(f"no selection reported (exit {view.poll()}); got {selections}")
+
+        first = next_selection(120)  # the default pixel, once the window is up
+        time.sleep(1.0)
+        for args in (["mousemove", str(x), str(y)], ["mousedown", "1"], ["mouseup", "1"]):
+            subprocess.run([XDOTOOL, *args], env=env, check=True, timeout=20)
+            time.sleep(0.2)
+        col, row = next_selection(60)
+        assert (col, row) != first
+        assert abs(col - 200) <= 3 and abs(row - 400) <= 3, (col, row)
+    finally:
+        if view is not None:
+            view.kill()
+            view.wait(timeout=20)
+        xvfb.kill()
+        xvfb.wait(timeout=20)

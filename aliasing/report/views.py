@@ -269,15 +269,17 @@ class FootprintViews:
     ``pixels`` are (col, row) pairs (the first is selected), ``grid`` adds a grid x grid spread of
     covered pixels to the scene view, ``colour_by`` is ``"lod"`` or ``"anisotropy"``,
     ``neighbours`` the half-width of the pixel lattice in the close-up. ``select(col, row)``
-    changes the selected pixel; clicking a pixel of the image panel calls it.
+    changes the selected pixel; clicking a pixel of the image panel calls it, and then
+    ``on_select(footprint)`` if given.
     """
 
     TEXTURE_PANELS = ("footprint, J parallelogram, ellipse", "trilinear: square of a MIP level", "RIP: rectangle of levels",
                       "anisotropic: probes", "EWA: ellipse and weights")
 
     def __init__(self, scene, pixels=(), *, grid: int = 0, colour_by: str = "lod", neighbours: int = 3, options=None,
-                 off_screen: bool = False, window_size=(1800, 1000), image=None):
+                 off_screen: bool = False, window_size=(1800, 1000), image=None, on_select=None):
         pv = _pv()
+        self.on_select = on_select
         self.pv, self.scene = pv, scene
         self.options = options or scene.render.options
         self.colour_by = colour_by
@@ -458,7 +460,7 @@ class FootprintViews:
         if fp.ewa:
             ewa_level = fp.ewa[0]["level"]
             ewa_curves = [(_ewa_contour(fp, entry), GREEN if k == 0 else YELLOW, 3 if k == 0 else 2) for k, entry in enumerate(fp.ewa)]
-        stack = [fp.quad, para, square, rect, fp.probes + probe_side / 2, fp.probes - probe_side / 2]
+        stack = [fp.quad, para, square, rect, fp.probes + probe_side / 2, fp.probes - probe_side / 2] + [cv[0] for cv in ewa_curves]
         if len(ewa_pts):
             stack.append(ewa_pts)
         pts = np.vstack(stack)
@@ -530,6 +532,8 @@ class FootprintViews:
         self._draw_closeup(fp)
         self._draw_texture_panels(fp)
         pl.subplot(0, 0)
+        if self.on_select is not None:
+            self.on_select(fp)
         return fp
 
     def pixel_at(self, point):
