@@ -81,6 +81,16 @@ def _halve_both(a: np.ndarray) -> np.ndarray:
     return reduce_axis(reduce_axis(a, 1), 0)
 
 
+def _pack(levels):
+    """Levels (h, w, C) as one flat float32 buffer, offsets, widths and heights for the kernels."""
+    sizes = np.array([lv.size for lv in levels], dtype=np.int64)
+    off = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
+    buf = np.concatenate([lv.ravel() for lv in levels])
+    widths = np.array([lv.shape[1] for lv in levels], dtype=np.int64)
+    heights = np.array([lv.shape[0] for lv in levels], dtype=np.int64)
+    return buf, off, widths, heights
+
+
 class _Pyramid:
     def __init__(self, texture, linear_light: bool = True):
         self.texture = texture
@@ -167,15 +177,9 @@ class MipPyramid(_Pyramid):
         max_level = int(min(max(max_level, 0), self.n_levels - 1))
         if ("packed", max_level) in self._decoded:
             return self._decoded[("packed", max_level)]
-        levels = [self.level(k) for k in range(max_level + 1)]
-        sizes = np.array([lv.size for lv in levels], dtype=np.int64)
-        off = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        buf = np.concatenate([lv.ravel() for lv in levels])
-        widths = np.array([lv.shape[1] for lv in levels], dtype=np.int64)
-        heights = np.array([lv.shape[0] for lv in levels], dtype=np.int64)
         # kept: packing a 4096^2 chain copies 270 MB, measured at 75 ms per frame otherwise
-        self._decoded[("packed", max_level)] = (buf, off, widths, heights)
-        return buf, off, widths, heights
+        self._decoded[("packed", max_level)] = _pack([self.level(k) for k in range(max_level + 1)])
+        return self._decoded[("packed", max_level)]
 
 
 class RipPyramid(_Pyramid):
@@ -219,14 +223,8 @@ class RipPyramid(_Pyramid):
         max_j = int(min(max(max_j, 0), self.n_levels_v - 1))
         if ("packed", max_i, max_j) in self._decoded:
             return self._decoded[("packed", max_i, max_j)]
-        levels = [self.level(i, j) for i in range(max_i + 1) for j in range(max_j + 1)]
-        sizes = np.array([lv.size for lv in levels], dtype=np.int64)
-        off = np.concatenate([[0], np.cumsum(sizes)[:-1]]).astype(np.int64)
-        buf = np.concatenate([lv.ravel() for lv in levels])
-        widths = np.array([lv.shape[1] for lv in levels], dtype=np.int64)
-        heights = np.array([lv.shape[0] for lv in levels], dtype=np.int64)
-        self._decoded[("packed", max_i, max_j)] = (buf, off, widths, heights)
-        return buf, off, widths, heights
+        self._decoded[("packed", max_i, max_j)] = _pack([self.level(i, j) for i in range(max_i + 1) for j in range(max_j + 1)])
+        return self._decoded[("packed", max_i, max_j)]
 
     def finite_storage_ratio(self) -> float:
         """sum_i sum_j w_i h_j / (W H) for this texture's finite level counts."""
