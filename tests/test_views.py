@@ -153,8 +153,10 @@ def test_exported_html_renders_a_non_blank_canvas(scene, tmp_path):
     out = _views(scene).export_html(tmp_path / "views.html")
     html = out.read_text()
     assert not re.search(r'(src|href)="https?://', html), "the page must not need the network"
+    assert html.count("class=\\\"panel-title\\\"") == 8 and "EWA: ellipse and weights" in html  # the panels' titles, overlaid
     dom = chromium(out.resolve().as_uri(), tmp_path / "u1", *WEBGL_FLAGS, "--virtual-time-budget=10000", "--dump-dom")
     assert "<canvas" in dom.stdout, dom.stderr[-2000:]
+    assert dom.stdout.count('class="panel-title"') == 8  # the titles survive the page replacing its body
     shot = tmp_path / "shot.png"
     chromium(out.resolve().as_uri(), tmp_path / "u2", *WEBGL_FLAGS, "--window-size=1200,700", "--virtual-time-budget=10000",
              f"--screenshot={shot}")

@@ -240,11 +240,33 @@ def _title(pl, text, name):
     over any picture."""
     size = int(np.clip(pl.window_size[0] / 5 / 34, 6, 12))
     actor = pl.add_text(text, position=(0.01, 0.985), viewport=True, font_size=size, name=name)
+    titles = pl.__dict__.setdefault("_aliasing_titles", {})
+    titles[tuple(pl.renderer.GetViewport())] = text  # for the vtk.js page, which drops 2D text
     prop = actor.GetTextProperty()
     prop.SetVerticalJustificationToTop()
     prop.SetBackgroundColor(1.0, 1.0, 1.0)
     prop.SetBackgroundOpacity(0.75)
     return actor
+
+
+def _add_titles(page, titles):
+    """Overlay each panel's title on the vtk.js page, at its viewport (x0, y0, x1, y1 from the
+    bottom left, as fractions of the window), since vtk.js does not carry VTK's 2D text. The page
+    replaces the body's content when it loads, so the titles hang from the document element."""
+    import html
+    import json
+
+    divs = "".join(
+        f'<div style="position:fixed;left:{100 * x0:.3f}%;top:{100 * (1 - y1):.3f}%;max-width:{100 * (x1 - x0):.3f}%;'
+        f'padding:1px 4px;font:12px/1.3 sans-serif;white-space:pre;background:rgba(255,255,255,.75);pointer-events:none;z-index:10"'
+        f' class="panel-title">{html.escape(text)}</div>'
+        for (x0, y0, x1, y1), text in titles.items())
+    script = ("<script>(function () { var d = document.createElement('div'); d.id = 'panel-titles'; "
+              f"d.innerHTML = {json.dumps(divs).replace('</', '<' + chr(92) + '/')}; document.documentElement.appendChild(d); }})();</script>")
+    path = Path(page)
+    text = path.read_text(encoding="utf-8")
+    if "</body>" in text:
+        path.write_text(text.replace("</body>", script + "</body>", 1), encoding="utf-8")
 
 
 def _ewa_contour(fp: Footprint, entry, n: int = 96):
@@ -565,7 +587,7 @@ class FootprintViews:
 
     def export_html(self, path) -> Path:
         """An interactive vtk.js page of all panels (trame-pyvista's ``export_html``), written
-        atomically. vtk.js does not carry the 2D titles; the page's own text should name the panels."""
+        atomically, with the panels' titles overlaid as HTML (vtk.js does not carry VTK's 2D text)."""
         path = Path(path)
         if path.suffix.lower() != ".html":
             raise ViewError(f"--html must be an .html file, got {str(path)!r}")
@@ -575,6 +597,7 @@ class FootprintViews:
             raise ViewError(f"--html needs trame-pyvista (pip install trame-pyvista): {e}") from None
         with atomic_path(path) as tmp:
             trame.export_html(tmp)
+            _add_titles(tmp, getattr(self.plotter, "_aliasing_titles", {}))
         return path
 
     def show(self):
