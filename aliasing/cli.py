@@ -162,7 +162,8 @@ def _view(args) -> int:
     if args.screenshot:
         print(f"views -> {views.screenshot(args.screenshot)}", file=sys.stderr)
     if not off:
-        print("click a pixel of the image (top left) to see its footprint; close the window to quit", file=sys.stderr, flush=True)
+        print("click a pixel of the image (top left) to see its footprint, n / b for the next / previous --pixel; "
+              "close the window to quit", file=sys.stderr, flush=True)
         views.show()
     views.close()
     return 0

@@ -146,6 +146,23 @@ def test_clicking_a_pixel_of_the_image_selects_it(scene):
     pl.close()
 
 
+def test_keys_step_through_the_given_pixels(scene):
+    """n and b select the next and previous of the pixels given, through VTK's key events."""
+    from aliasing.report.views import FootprintViews
+
+    v = FootprintViews(scene, [(256, 300), (100, 200), (400, 480)], off_screen=True, window_size=WINDOW)
+    v.plotter.show(auto_close=False)
+    it = v.plotter.iren.interactor
+    seen = []
+    for key in "nnnb":
+        it.SetKeyCode(key)
+        it.SetKeySym(key)
+        it.InvokeEvent("KeyPressEvent")
+        seen.append(v.selected)
+    assert seen == [(100, 200), (400, 480), (256, 300), (400, 480)]
+    v.plotter.close()
+
+
 @needs_chromium
 def test_exported_html_renders_a_non_blank_canvas(scene, tmp_path):
     """The vtk.js page opens in headless Chromium (WebGL through SwiftShader) and draws the

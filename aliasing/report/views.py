@@ -291,8 +291,8 @@ class FootprintViews:
     ``pixels`` are (col, row) pairs (the first is selected), ``grid`` adds a grid x grid spread of
     covered pixels to the scene view, ``colour_by`` is ``"lod"`` or ``"anisotropy"``,
     ``neighbours`` the half-width of the pixel lattice in the close-up. ``select(col, row)``
-    changes the selected pixel; clicking a pixel of the image panel calls it, and then
-    ``on_select(footprint)`` if given.
+    changes the selected pixel; clicking a pixel of the image panel calls it, and so do the keys
+    n and b (next and back through ``pixels``); then ``on_select(footprint)`` if given.
     """
 
     TEXTURE_PANELS = ("footprint, J parallelogram, ellipse", "trilinear: square of a MIP level", "RIP: rectangle of levels",
@@ -334,6 +334,9 @@ class FootprintViews:
         pl.subplot(0, 0)
         pl.enable_point_picking(self._on_pick, use_picker=True, picker="cell", left_clicking=True, show_point=False,
                                 show_message=False)
+        # n / b step through the pixels given (and the grid's), in the order given
+        pl.add_key_event("n", lambda: self._step(+1))
+        pl.add_key_event("b", lambda: self._step(-1))  # not p: VTK picks on p
 
     # -- choices ---------------------------------------------------------------------------
     @staticmethod
@@ -545,6 +548,17 @@ class FootprintViews:
         fp = footprint(self.scene, int(col), int(row), self.frags, self.options)
         self.selected, self.footprint = (int(col), int(row)), fp
         pl = self.plotter
+        pl.suppress_rendering = True  # one render at the end, not one per actor replaced (8 s a click)
+        try:
+            self._redraw(fp, col, row)
+        finally:
+            pl.suppress_rendering = False
+        if self.on_select is not None:
+            self.on_select(fp)
+        return fp
+
+    def _redraw(self, fp, col, row):
+        pl = self.plotter
         pl.subplot(0, 0)
         pl.add_mesh(_polyline(self.pv, [[col, -row], [col + 1, -row], [col + 1, -row - 1], [col, -row - 1]], z=0.5), color=ORANGE,
                     line_width=3, name="marker", pickable=False)
@@ -554,9 +568,11 @@ class FootprintViews:
         self._draw_closeup(fp)
         self._draw_texture_panels(fp)
         pl.subplot(0, 0)
-        if self.on_select is not None:
-            self.on_select(fp)
-        return fp
+
+    def _step(self, direction: int):
+        k = self.pixels.index(self.selected) if self.selected in self.pixels else -direction
+        self.select(*self.pixels[(k + direction) % len(self.pixels)])
+        self.plotter.render()
 
     def pixel_at(self, point):
         """The image pixel (col, row) under a world point of the image panel, or None."""
