@@ -7,8 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import FILTERS, FUSED_SHADERS, get_filter
-from aliasing.filters._mip import shade_pixels_mip
+from aliasing.filters import FILTERS, FUSED_MIP_SHADERS, FUSED_SHADERS, get_filter
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
@@ -18,9 +17,6 @@ __all__ = ["Frame", "render", "shade", "METHODS", "check_method"]
 
 #: What ``render`` accepts as a filter: every registered filter and the ground-truth reference.
 METHODS = tuple(FILTERS) + ("reference",)
-
-
-FUSED_MIP = {"trilinear": False, "mip_nearest": True}  # filter -> nearest level; shaded by shade_pixels_mip
 
 
 def check_method(name: str) -> str:
@@ -73,8 +69,8 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         if filter_name in FUSED_SHADERS:
             FUSED_SHADERS[filter_name](tex, fragments.uv, idx, image)
             continue
-        if filter_name in FUSED_MIP and options.derivatives == "exact" and shade_pixels_mip(
-                tex, fragments, idx, image, options, nearest=FUSED_MIP[filter_name], diagnostics=diagnostics):
+        if filter_name in FUSED_MIP_SHADERS and options.derivatives == "exact" and FUSED_MIP_SHADERS[filter_name](
+                tex, fragments, idx, image, options, diagnostics=diagnostics):
             continue
         if options.derivatives == "quad":
             if meshes is None or camera is None:

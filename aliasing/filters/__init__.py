@@ -11,7 +11,7 @@ from aliasing.errors import FilterError, suggest
 from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, sat, trilinear
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["FILTERS", "FOOTPRINT_FREE", "FUSED_SHADERS", "get_filter", "FilterOptions", "filter_names"]
+__all__ = ["FILTERS", "FOOTPRINT_FREE", "FUSED_SHADERS", "FUSED_MIP_SHADERS", "get_filter", "FilterOptions", "filter_names"]
 
 FILTERS = {
     "point": point.sample,
@@ -29,6 +29,9 @@ FILTERS = {
 #: Jacobian for them and shades pixels straight from the uv buffer (`_common.PointFilter`).
 FUSED_SHADERS = {"point": point.shade_pixels, "bilinear": bilinear.shade_pixels}
 FOOTPRINT_FREE = frozenset(FUSED_SHADERS)
+#: MIP filters with a fused pass that takes the level of detail from the fragments' Jacobian
+#: buffer in place (exact derivatives only); each returns False where it does not apply.
+FUSED_MIP_SHADERS = {"trilinear": trilinear.shade_pixels, "mip_nearest": mip_nearest.shade_pixels}
 
 
 def filter_names() -> list[str]:

@@ -16,11 +16,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from aliasing.filters._mip import sample_mip
+from aliasing.filters._mip import sample_mip, shade_pixels_mip
 
-__all__ = ["sample"]
+__all__ = ["sample", "shade_pixels"]
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
     """Nearest-level MIP lookups at uv (N, 2) with Jacobians (N, 2, 2); returns (N, C) float64."""
     return sample_mip(texture, uv, jacobian, options, nearest=True, diagnostics=diagnostics)[0]
+
+
+def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
+    """The renderer's fused pass (`aliasing.filters._mip.shade_pixels_mip`) for this filter;
+    False where it does not apply."""
+    return shade_pixels_mip(texture, fragments, idx, image, options, nearest=True, diagnostics=diagnostics)

@@ -40,22 +40,31 @@ def _doc_parts(module) -> dict:
             "references": [re.sub(r"^\.\. \[\d+\] ", "", r.strip()).replace("\n   ", " ") for r in re.split(r"\n(?=\.\. \[)", refs.group(1).strip())] if refs else []}
 
 
+def _scenario_scene_data(study, scenario) -> dict:
+    """The report's scenario as a scene file's mapping (256^2): one description for the frames,
+    the maps and the 3D views (which render it in a child process, so it must travel as data)."""
+    sc = study["scene"]
+    return {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": sc["fov_y"],
+                       "resolution": [256, 256], "near": 0.01, "far": 1000.0},
+            "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
+            "objects": [{"type": "checker_plane", "texture": "checker", "size": sc["plane_size"], "repeats": sc["repeats"],
+                         "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
+                         "rotation": float(scenario["rotation"])}],
+            "render": {"filter": "bilinear"}}
+
+
 def _scenario_frames(study, scenario, names):
     """Frames, reference and diagnostics of one scenario at 256^2 for the strips and maps."""
-    from aliasing.camera import Camera
     from aliasing.filters import FilterOptions, get_filter
     from aliasing.geometry import checker_plane
     from aliasing.raster import rasterize
     from aliasing.reference import reference_image
     from aliasing.render import shade
+    from aliasing.scene import parse_scene
     from aliasing.texture import checkerboard
 
-    sc = study["scene"]
-    cam = Camera(width=256, height=256, fov_y=sc["fov_y"], near=0.01, far=1000.0)
-    tex = checkerboard(int(scenario["texture_size"]), int(scenario["checks"]))
-    kw = dict(size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"], obliquity=scenario["obliquity"],
-              rotation=scenario["rotation"])
-    mesh = checker_plane(cam, **kw)
+    scene = parse_scene(_scenario_scene_data(study, scenario), source="<report scenario>")
+    cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
     frags = rasterize([mesh], cam)
     ref = reference_image(frags, [mesh], cam, [tex], (0.18, 0.18, 0.18))
     frames = {n: shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam) for n in names}
@@ -151,15 +160,7 @@ def write_report(results_dir, out_html) -> Path:
     # the 3D footprint views of the same scenario (a child process: see render_report_views)
     from aliasing.report.views import render_report_views
 
-    sc = study["scene"]
-    scene_data = {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": sc["fov_y"],
-                             "resolution": [256, 256], "near": 0.01, "far": 1000.0},
-                  "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
-                  "objects": [{"type": "checker_plane", "texture": "checker", "size": sc["plane_size"], "repeats": sc["repeats"],
-                               "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
-                               "rotation": float(scenario["rotation"])}],
-                  "render": {"filter": "bilinear"}}
-    views = render_report_views(scene_data, figdir)
+    views = render_report_views(_scenario_scene_data(study, scenario), figdir)
     if "error" not in views:
         views["src"] = _img(Path(views["png"]).read_bytes())
         views["page_b64"] = base64.b64encode(Path(views["html"]).read_bytes()).decode()

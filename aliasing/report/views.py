@@ -63,6 +63,11 @@ def _check_pixels(cam, frags, pixels):
             raise ViewError(f"pixel {col},{row} shows no object (background); pick a pixel on the surface")
 
 
+def _check_colour_by(colour_by):
+    if colour_by not in COLOUR_BY:
+        raise ViewError(f"--colour-by must be one of {', '.join(COLOUR_BY)}, got {colour_by!r}")
+
+
 def pixel_footprints(scene, pixels, frags=None, maps=None):
     """World corners (N, 4, 3) and uv corners (N, 4, 2) of the pixel squares ``pixels`` ((col, row)
     pairs), corners in the order (c, r), (c+1, r), (c+1, r+1), (c, r+1), each on the plane of its
@@ -93,9 +98,9 @@ def pixel_footprints(scene, pixels, frags=None, maps=None):
     return corners, hom[..., :2] / hom[..., 2:3]
 
 
-def pixel_footprint(scene, col: int, row: int, frags=None):
+def pixel_footprint(scene, col: int, row: int, frags=None, maps=None):
     """World corners (4, 3) and uv corners (4, 2) of pixel (col, row)'s square (`pixel_footprints`)."""
-    corners, uv = pixel_footprints(scene, [(col, row)], frags)
+    corners, uv = pixel_footprints(scene, [(col, row)], frags, maps)
     return corners[0], uv[0]
 
 
@@ -136,12 +141,13 @@ class Footprint:
         return self.lod if colour_by == "lod" else math.log2(max(self.anisotropy, 1.0))
 
 
-def footprint(scene, col: int, row: int, frags=None, options=None) -> Footprint:
-    """The `Footprint` of pixel (col, row), with each filter's numbers from the filter itself."""
+def footprint(scene, col: int, row: int, frags=None, options=None, maps=None) -> Footprint:
+    """The `Footprint` of pixel (col, row), with each filter's numbers from the filter itself
+    (``frags`` and ``maps``, the projective maps, are computed when not given)."""
     options = options or scene.render.options
     if frags is None:
         frags = _fragments(scene)[1]
-    corners, uvc = pixel_footprint(scene, col, row, frags)
+    corners, uvc = pixel_footprint(scene, col, row, frags, maps)
     tex = scene.textures[scene.objects[frags.object_id[row, col]].texture]
     w, h = tex.width, tex.height
     j = frags.texel_jacobian(w, h, where=_only(frags.mask.shape, col, row))
@@ -162,8 +168,7 @@ def footprint(scene, col: int, row: int, frags=None, options=None) -> Footprint:
 
 def colour_values(scene, frags, pixels, colour_by: str, options=None) -> np.ndarray:
     """Per pixel: the trilinear LOD (``"lod"``) or log2 of the footprint's anisotropy."""
-    if colour_by not in COLOUR_BY:
-        raise ViewError(f"--colour-by must be one of {', '.join(COLOUR_BY)}, got {colour_by!r}")
+    _check_colour_by(colour_by)
     options = options or scene.render.options
     pix = np.asarray(pixels, dtype=np.int64).reshape(-1, 2)
     out = np.empty(len(pix))
@@ -234,14 +239,13 @@ def _level_grid(pv, fp: Footprint, level_uv, lo, hi):
     return grid
 
 
-def _title(pl, text, name):
+def _title(pl, text, name, titles):
     """A title at the top left of the current panel, at a size fixed by the window's width (corner
     annotations shrink long text until it vanishes in small panels), on a light box so it reads
-    over any picture."""
+    over any picture; ``titles`` records it by viewport for the vtk.js page, which drops 2D text."""
     size = int(np.clip(pl.window_size[0] / 5 / 34, 6, 12))
     actor = pl.add_text(text, position=(0.01, 0.985), viewport=True, font_size=size, name=name)
-    titles = pl.__dict__.setdefault("_aliasing_titles", {})
-    titles[tuple(pl.renderer.GetViewport())] = text  # for the vtk.js page, which drops 2D text
+    titles[tuple(pl.renderer.GetViewport())] = text
     prop = actor.GetTextProperty()
     prop.SetVerticalJustificationToTop()
     prop.SetBackgroundColor(1.0, 1.0, 1.0)
@@ -305,8 +309,7 @@ class FootprintViews:
         self.pv, self.scene = pv, scene
         self.options = options or scene.render.options
         self.colour_by = colour_by
-        if colour_by not in COLOUR_BY:
-            raise ViewError(f"--colour-by must be one of {', '.join(COLOUR_BY)}, got {colour_by!r}")
+        _check_colour_by(colour_by)
         if isinstance(grid, bool) or not isinstance(grid, (int, np.integer)) or not 0 <= grid <= 64:
             raise ViewError(f"--grid must be a whole number in 0..64, got {grid!r}")
         if isinstance(neighbours, bool) or not isinstance(neighbours, (int, np.integer)) or not 0 <= neighbours <= 16:
@@ -326,6 +329,8 @@ class FootprintViews:
         self.pixels = pixels
         self.image = image if image is not None else self._render_image()
         self.selected = None
+        self._titles = {}  # viewport -> title text
+        self._closeup_objects = False
         pl = pv.Plotter(shape=(2, 5), groups=[(0, [1, 2]), (0, [3, 4])], off_screen=off_screen, window_size=window_size, border=False)
         self.plotter = pl
         self._draw_image()
@@ -372,7 +377,7 @@ class FootprintViews:
         img = pv.ImageData(dimensions=(cam.width + 1, cam.height + 1, 1), origin=(0, -cam.height, 0))
         img.cell_data["rgb"] = _srgb8(self.image[::-1]).reshape(-1, 3)  # cell rows run upwards (y = -row)
         pl.add_mesh(img, scalars="rgb", rgb=True, pickable=True, lighting=False)
-        _title(pl, f"image ({self.scene.render.filter}): click a pixel", "image_title")
+        _title(pl, f"image ({self.scene.render.filter}): click a pixel", "image_title", self._titles)
         pl.view_xy()
         pl.enable_parallel_projection()
         pl.camera.parallel_scale = cam.height / 2 * 1.02
@@ -416,7 +421,7 @@ class FootprintViews:
         fp = _quads(pv, corners + lift)
         fp.cell_data[self._bar_title()] = vals
         pl.add_mesh(fp, scalars=self._bar_title(), cmap="viridis", clim=clim, show_scalar_bar=False, pickable=False)
-        _title(pl, "scene: camera, frustum, pixel rays and footprints", "scene_title")
+        _title(pl, "scene: camera, frustum, pixel rays and footprints", "scene_title", self._titles)
         # from the side (the camera's right), a little behind and above: the eye, the rays and
         # the surface they meet all in view
         focus = 0.5 * (eye + centres.mean(axis=0))
@@ -431,7 +436,7 @@ class FootprintViews:
     def _draw_closeup(self, fp: Footprint):
         pv, pl, cam = self.pv, self.plotter, self.scene.camera
         pl.subplot(0, 3)
-        if not getattr(self, "_closeup_objects", False):
+        if not self._closeup_objects:
             self._draw_objects()
             self._closeup_objects = True
         k = self.neighbours
@@ -455,7 +460,7 @@ class FootprintViews:
                     pickable=False)
         value = fp.colour_value(self.colour_by)
         _title(pl, f"close-up: footprints of pixel ({c0}, {r0}) (orange) and its neighbours\n{self._bar_title()} {value:.2f}",
-               "closeup_title")
+               "closeup_title", self._titles)
         # look along the surface normal, 'up' towards the footprint of the pixel above (farther away)
         up = fp.corners[0] + fp.corners[1] - fp.corners[2] - fp.corners[3]
         up -= normal * (up @ normal)
@@ -534,7 +539,7 @@ class FootprintViews:
                                 name="ewa", pickable=False)
                 else:
                     pl.renderer.remove_actor("ewa")
-            _title(pl, titles[k] + f"\n(texel grid: level {grids[k][0] if grids[k][0] == grids[k][1] else grids[k]})", "title")
+            _title(pl, titles[k] + f"\n(texel grid: level {grids[k][0] if grids[k][0] == grids[k][1] else grids[k]})", "title", self._titles)
             pl.enable_parallel_projection()
             pl.camera.up = (0, -1, 0)  # seen from -z with v (rows) downwards, like the image; u to the right
             pl.camera.focal_point = (c[0], c[1], 0.0)
@@ -545,7 +550,7 @@ class FootprintViews:
     # -- selection -------------------------------------------------------------------------
     def select(self, col: int, row: int) -> Footprint:
         """Select pixel (col, row): redraw its marker, close-up and texture panels."""
-        fp = footprint(self.scene, int(col), int(row), self.frags, self.options)
+        fp = footprint(self.scene, int(col), int(row), self.frags, self.options, self.maps)
         self.selected, self.footprint = (int(col), int(row)), fp
         pl = self.plotter
         pl.suppress_rendering = True  # one render at the end, not one per actor replaced (8 s a click)
@@ -586,7 +591,7 @@ class FootprintViews:
             return
         if not self.frags.mask[hit[1], hit[0]]:
             self.plotter.subplot(0, 0)
-            _title(self.plotter, f"pixel {hit[0]},{hit[1]} shows the background: click the surface", "image_title")
+            _title(self.plotter, f"pixel {hit[0]},{hit[1]} shows the background: click the surface", "image_title", self._titles)
             return
         self.select(*hit)
         self.plotter.render()
@@ -613,7 +618,7 @@ class FootprintViews:
             raise ViewError(f"--html needs trame-pyvista (pip install trame-pyvista): {e}") from None
         with atomic_path(path) as tmp:
             trame.export_html(tmp)
-            _add_titles(tmp, getattr(self.plotter, "_aliasing_titles", {}))
+            _add_titles(tmp, self._titles)
         return path
 
     def show(self):
