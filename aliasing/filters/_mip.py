@@ -7,9 +7,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import CHUNK, check_inputs, n_chunks
 from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
-from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, lod, rho_of
+from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level"]
@@ -52,16 +52,6 @@ def linear_levels(lam, q):
     return d1, d1 + 1, lam - fl
 
 
-@njit(cache=True, parallel=True)
-def _mip_kernel(buf, off, widths, heights, uv, lam, mode, border, nearest, out):
-    nc = out.shape[1]
-    q = off.shape[0] - 1
-    for k in prange(uv.shape[0]):
-        for ch in range(nc):
-            out[k, ch] = 0.0
-        _blend_levels(buf, off, widths, heights, nc, q, uv[k, 0], uv[k, 1], lam[k], mode, border, nearest, out[k])
-
-
 @njit(cache=True, inline="always")
 def _blend_levels(buf, off, widths, heights, nc, q, u, v, lam, mode, border, nearest, out):
     """out[:nc] += the MIP lookup at (u, v) and lambda: one level (nearest) or two blended."""
@@ -85,11 +75,11 @@ def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
         lam[k] = min(lambda_of(rho, bias, min_lod, max_lod), q)
 
 
-@njit(cache=True, parallel=True)
-def _mip_pixels(buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
+@njit(cache=True)
+def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
     width = image.shape[1]
     q = off.shape[0] - 1
-    for k in prange(idx.shape[0]):
+    for k in range(k0, k1):
         r = idx[k] // width
         c = idx[k] - r * width
         px = image[r, c]
@@ -98,6 +88,14 @@ def _mip_pixels(buf, off, widths, heights, nc, uv_image, idx, lam, mode, border,
         _blend_levels(buf, off, widths, heights, nc, q, uv_image[r, c, 0], uv_image[r, c, 1], lam[k], mode, border, nearest, px)
         for ch in range(nc, px.shape[0]):
             px[ch] = px[0]  # grey textures fill every channel
+
+
+@njit(cache=True, parallel=True)
+def _mip_pixels(buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):
+        _mip_pixel_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest,
+                        image)
 
 
 def top_level(lam_max: float, q: int) -> int:
@@ -119,12 +117,19 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=Non
     uv, jac = check_inputs(texture, uv, jacobian)
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
-    lam = np.minimum(lod(jac, options), float(q))  # clamp to the coarsest level: finite
+    n = len(uv)
+    idx = np.arange(n, dtype=np.int64)
+    lam = np.empty(n)
+    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): one compiled
+    # MIP kernel serves both paths, and the public lookup equals the fused one by construction
+    _pixel_lods(jac.reshape(1, n, 2, 2), idx, 1.0, 1.0, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod,
+                options.max_lod, float(q), lam)
     buf, off, widths, heights = _packed_for(pyr, lam, nearest)
-    out = np.empty((len(uv), texture.channels))
-    _mip_kernel(buf, off, widths, heights, uv, lam, texture.wrap_code, texture.border_linear, nearest, out)
+    out = np.empty((1, n, texture.channels))
+    _mip_pixels(buf, off, widths, heights, texture.channels, uv.reshape(1, n, 2), idx, lam, texture.wrap_code, texture.border_linear,
+                nearest, out)
     _diagnose(diagnostics, lam, q, nearest)
-    return out, lam
+    return out[0], lam
 
 
 def _packed_for(pyr, lam, nearest):

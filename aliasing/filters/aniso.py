@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import CHUNK, check_inputs, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions
@@ -93,10 +93,10 @@ def _aniso_lods(jac, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out,
         ratio_out[k] = pmax / pmin if pmin > 0.0 else (math.inf if pmax > 0.0 else 1.0)
 
 
-@njit(cache=True, parallel=True)
-def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
+@njit(cache=True)
+def _aniso_rows(k0, k1, buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
     nc = out.shape[1]
-    for k in prange(uv.shape[0]):
+    for k in range(k0, k1):
         for ch in range(nc):
             out[k, ch] = 0.0
         n, _, _, ax, ay = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
@@ -120,6 +120,14 @@ def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso
                 out[k, ch] += (probe[ch] - first[ch]) / n
         for ch in range(nc):
             out[k, ch] += first[ch]
+
+
+@njit(cache=True, parallel=True)
+def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
+    n = uv.shape[0]
+    for c in prange(n_chunks(n)):
+        _aniso_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode,
+                    border, out)
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:

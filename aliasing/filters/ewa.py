@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs, texel
+from aliasing.filters._common import CHUNK, check_inputs, n_chunks, texel
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.texture.wrap import wrap_index
@@ -68,7 +68,7 @@ def ewa_lambda(l1, n_levels, bias, min_lod, max_lod):
     return min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
     """The implicit ellipse in a w x h level: centre (ss, tt) in texel-centre units, coefficients
     (A, B, C) normalised so that r^2 = A ds^2 + B ds dt + C dt^2 < 1 inside, and the texel range
@@ -98,7 +98,7 @@ def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
     return ss, tt, A, B, C, s0, s1, t0, t1
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight):
     """EWA in one level, added to acc with ``weight``; returns the number of texels read."""
     w = widths[lev]
@@ -137,11 +137,12 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     return count
 
 
-@njit(cache=True, parallel=True)
-def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out, ratio_out, texels_out):
+@njit(cache=True)
+def _ewa_rows(k0, k1, buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out,
+              ratio_out, texels_out):
     nc = out.shape[1]
     q = widths.shape[0] - 1
-    for k in prange(uv.shape[0]):
+    for k in range(k0, k1):
         for ch in range(nc):
             out[k, ch] = 0.0
         d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], w0, h0, max_aniso)
@@ -165,6 +166,15 @@ def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso,
         texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], 1.0 - f)
         if f > 0.0:
             texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], f)
+
+
+@njit(cache=True, parallel=True)
+def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out,
+                ratio_out, texels_out):
+    n = uv.shape[0]
+    for c in prange(n_chunks(n)):
+        _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod,
+                  max_lod, mode, border, out, lam_out, ratio_out, texels_out)
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:

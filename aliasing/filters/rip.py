@@ -29,7 +29,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import CHUNK, check_inputs, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
@@ -54,10 +54,10 @@ def rip_lods(texture, jacobian, options) -> np.ndarray:
     return out
 
 
-@njit(cache=True, parallel=True)
-def _rip_kernel(buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
+@njit(cache=True)
+def _rip_rows(k0, k1, buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
     nc = out.shape[1]
-    for k in prange(uv.shape[0]):
+    for k in range(k0, k1):
         for ch in range(nc):
             out[k, ch] = 0.0
         i0, i1, fu = linear_levels(lam[k, 0], qu)
@@ -73,6 +73,13 @@ def _rip_kernel(buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, ou
                     continue
                 j = j0 if b == 0 else j1
                 bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, uv[k, 0], uv[k, 1], mode, border, out[k], wi * wj)
+
+
+@njit(cache=True, parallel=True)
+def _rip_kernel(buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
+    n = uv.shape[0]
+    for c in prange(n_chunks(n)):
+        _rip_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out)
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:

@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import CHUNK, check_inputs, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 
@@ -123,11 +123,11 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
             + bx0 * by0 * c00 + bx1 * by0 * c10 + bx0 * by1 * c01 + bx1 * by1 * c11)
 
 
-@njit(cache=True, parallel=True)
-def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
+@njit(cache=True)
+def _sat_rows(k0, k1, t, offset, w0, h0, uv, jac, mode, border, out, texels):
     nc = out.shape[1]
     periodic = mode != CLAMP and mode != BORDER
-    for k in prange(uv.shape[0]):
+    for k in range(k0, k1):
         # the rectangle in the table's texel units (the base level's, scaled to the period)
         cx = uv[k, 0] * w0
         cy = uv[k, 1] * h0
@@ -142,6 +142,13 @@ def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
             else:
                 s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
             out[k, ch] = offset[ch] + s / area
+
+
+@njit(cache=True, parallel=True)
+def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
+    n = uv.shape[0]
+    for c in prange(n_chunks(n)):
+        _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, w0, h0, uv, jac, mode, border, out, texels)
 
 
 def table_for(texture) -> SummedAreaTable:

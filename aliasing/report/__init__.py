@@ -55,7 +55,7 @@ def _scenario_scene_data(study, scenario) -> dict:
 
 def _scenario_frames(study, scenario, names):
     """Frames, reference and diagnostics of one scenario at 256^2 for the strips and maps."""
-    from aliasing.filters import FilterOptions, get_filter
+    from aliasing.filters import FilterOptions
     from aliasing.geometry import checker_plane
     from aliasing.raster import rasterize
     from aliasing.reference import reference_image
@@ -68,13 +68,12 @@ def _scenario_frames(study, scenario, names):
     frags = rasterize([mesh], cam)
     ref = reference_image(frags, [mesh], cam, [tex], (0.18, 0.18, 0.18))
     frames = {n: shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam) for n in names}
-    uv, jac = frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height)
     maps = {}
     for n, key, title, cmap in (("trilinear", "lod", "trilinear LOD λ", "viridis"), ("rip", "lod_u", "RIP λ_u", "viridis"),
                                 ("rip", "lod_v", "RIP λ_v", "viridis"), ("aniso", "anisotropy", "anisotropy P_max/P_min (log2)", "cividis"),
                                 ("aniso", "probes", "aniso probes N", "cividis")):
         d = {}
-        get_filter(n)(tex, uv, jac, options=FilterOptions(), diagnostics=d)
+        shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam, diagnostics=d)
         img = np.full(frags.shape, np.nan)
         v = np.asarray(d[key], float)
         img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if key == "anisotropy" else v

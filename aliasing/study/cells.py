@@ -21,7 +21,7 @@ from aliasing.render import shade
 from aliasing.texture import checkerboard
 from aliasing.filters.sat import table_for
 
-__all__ = ["cell_key", "run_scenario", "scenario_scene", "environment", "CACHE_VERSION"]
+__all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
 CACHE_VERSION = 3
@@ -65,7 +65,7 @@ def _storage(fname, tex, options) -> int:
 
 
 def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
-    if fspec.name == "reference":
+    if fspec is None or fspec.name == "reference":
         return reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
     return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam, diagnostics=diagnostics)
 
@@ -84,26 +84,69 @@ def scenario_scene(study, scenario: dict):
     return Scene(cam, {"checker": tex}, [SceneObject(mesh, "checker", desc)])
 
 
-def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False) -> list[dict]:
+def scenario_fragments(study, scenario: dict, *, full: bool = False):
+    """(scene, fragments, plan) of one scenario: the scene, its plan and the fragments every
+    method of the scenario shades (with the Jacobian: the masks and footprint filters need it)."""
+    from aliasing.plan import Plan, make_plan
+
+    scene = scenario_scene(study, scenario)
+    plan = Plan.full() if full else make_plan(scene, filter_name="trilinear", metrics=study.metrics, temporal_frames=study.flicker_frames)
+    frags = rasterize([scene.objects[0].mesh], scene.camera, **_raster_kw(plan, scenario))
+    return scene, frags, plan
+
+
+def _raster_kw(plan, scenario) -> dict:
+    return dict(perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), extras=plan.forced,
+                interpolation=scenario.get("interpolation", "perspective"))
+
+
+def method_frame(scene, fspec, frags, *, name: str | None = None, diagnostics=None):
+    """One method's image of a scenario's scene (``fspec`` None or ``name="reference"``: the reference)."""
+    if fspec is None and name not in (None, "reference"):
+        from aliasing.study.spec import FilterSpec
+
+        fspec = FilterSpec(name)
+    return _frame([scene.objects[0].mesh], scene.camera, scene.textures["checker"], fspec, frags, diagnostics)
+
+
+def _timed_once(fn):
+    """(result, seconds) of one call, timed again if numba compiled anything during it: a
+    recorded time never includes compilation."""
+    from aliasing.study.warmup import compile_log
+
+    log = compile_log()
+    n = len(log.compiled)
+    t0 = time.perf_counter()
+    out = fn()
+    dt = time.perf_counter() - t0
+    if len(log.compiled) != n:
+        t0 = time.perf_counter()
+        fn()
+        dt = time.perf_counter() - t0
+    return out, dt
+
+
+def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False, warm: bool = True) -> list[dict]:
     """Rows (one per filter spec in ``filters``) for one scenario of ``study``.
 
     The scenario follows the effect plan (`aliasing.plan`): a single plane needs no z-buffer,
     constant-depth triangles no perspective correction, point and bilinear no Jacobian for
     shading, and shifted frames are rendered only for the flicker metric. ``full=True`` forces
-    every effect on (the benchmark's baseline).
+    every effect on (the benchmark's baseline). ``warm``: first run the study's miniature once in
+    this process (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes
+    compiling or loading a kernel.
     """
-    from aliasing.plan import Plan, make_plan
+    if warm:
+        from aliasing.study.warmup import ensure_warm
 
+        ensure_warm(study)
     sc = study.scene
     res = scenario["resolution"]
-    scene = scenario_scene(study, scenario)
+    scene, frags, plan = scenario_fragments(study, scenario, full=full)
     cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
-    plan = Plan.full() if full else make_plan(scene, filter_name="trilinear", metrics=study.metrics, temporal_frames=study.flicker_frames)
-    raster_kw = dict(perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), extras=plan.forced)
+    raster_kw = _raster_kw(plan, scenario)
     meshes = [mesh]
-    interp = scenario.get("interpolation", "perspective")
-    raster_kw["interpolation"] = interp
-    frags = rasterize(meshes, cam, **raster_kw)  # with the Jacobian: the masks and footprint filters need it
+    interp = raster_kw["interpolation"]
     uv_error = 0.0
     if interp != "perspective" and "uv_error" in study.metrics:
         # texel-space error of the interpolated uv against the exact (perspective-correct) values
@@ -116,9 +159,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         t0 = time.perf_counter()
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
-    t0 = time.perf_counter()
-    ref = reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
-    t_ref = time.perf_counter() - t0
+    ref, t_ref = _timed_once(lambda: reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0)))
     m = frags.mask
     # uv units per pixel along the plane, for the masks (the checker has `checks` cells per texture)
     duv = frags.duv * 1.0

@@ -67,15 +67,48 @@ def _study_json(study) -> str:
 
 
 def _task(study, scenario, filters, frames_dir, full=False):
-    """What a worker runs: one scenario's missing cells. Returns [(key, row)]."""
+    """What a worker runs: one scenario's missing cells. Returns ([(key, row)], what the worker
+    still compiled before its first cell: empty when the compile step covered everything)."""
+    from aliasing.study.warmup import ensure_warm
+
+    late = ensure_warm(study)
     rows = run_scenario(study, scenario, filters, frames_dir=frames_dir, full=full)
-    return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)]
+    return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)], late
 
 
 def _init_worker(threads: int):
     import numba
 
     numba.set_num_threads(max(1, threads))
+
+
+def _compile_kernels(study, pool, progress: bool) -> list[str]:
+    """Compile the study's kernels before any cell runs (`aliasing.study.warmup`): what all
+    methods share in this process, then the methods' groups on the pool's processes (two cores
+    compile at once), each kernel once. On later runs this only loads numba's cache (a second or
+    two). Returns the names of the functions compiled, one entry per compile."""
+    from tqdm import tqdm
+
+    from aliasing.study import warmup
+
+    units = warmup.units_for(study)
+    log = warmup.compile_log()
+    before = len(log.compiled)
+    bar = tqdm(total=1 + len(units), desc="kernels (compiled on the first run only)", unit="group", disable=not progress,
+               file=sys.stderr, leave=False)
+    warmup.prepare(study)
+    bar.update(1)
+    compiled = log.compiled[before:]
+    if pool is None:
+        for unit in units:
+            compiled += warmup.compile_unit(study, unit)[0]
+            bar.update(1)
+    else:
+        for fut in as_completed([pool.submit(warmup.compile_unit, study, unit) for unit in units]):
+            compiled += fut.result()[0]
+            bar.update(1)
+    bar.close()
+    return compiled
 
 
 def _json_row(row: dict) -> str:
@@ -122,7 +155,11 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
         n_cells = sum(len(m) for _, m in tasks)
         bar = tqdm(total=n_cells, desc=f"study {study.name}", unit="cell", disable=not progress, file=sys.stderr)
 
-        def done(results):
+        compiled = {"step": [], "workers": []}
+
+        def done(answer):
+            results, late = answer
+            compiled["workers"] += late
             for key, row in results:
                 write_atomic(out / "cells" / f"{key}.json", _json_row(row))
             bar.update(len(results))
@@ -138,15 +175,21 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             n = workers or os.cpu_count() or 1
             n = max(1, min(n, len(tasks)))
             if n == 1:
+                compiled["step"] = _compile_kernels(study, None, progress)
                 for s, f in tasks:
                     done(_task(study, s, f, frames_dir, full))
             else:
                 ctx = get_context("spawn")  # numba's threads do not survive fork
                 with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=((os.cpu_count() or 1) // n,)) as pool:
+                    compiled["step"] = _compile_kernels(study, pool, progress)
                     futures = [pool.submit(_task, study, s, f, frames_dir, full) for s, f in tasks]
                     for fut in as_completed(futures):
                         done(fut.result())
         bar.close()
+        if tasks:
+            # what this run compiled: the compile step's functions, and any the workers still had
+            # to compile (a gap in aliasing.study.warmup.UNITS); benchmarks/bench_first_run.py reads it
+            write_atomic(out / "compile.json", json.dumps(compiled, indent=1))
         table = _table(out, all_keys)
         return table
     finally:

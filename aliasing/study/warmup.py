@@ -1,0 +1,151 @@
+"""Compiling a study's kernels before any cell is timed.
+
+numba compiles a kernel the first time it is called and keeps the machine code in its on-disk
+cache (``cache=True``). A study must neither time that compilation nor pay it once per worker
+process, so a run goes in three steps:
+
+1. the parent compiles what every method shares (rasterizer, pyramid build), on a miniature of
+   the study's first scenario (8 x 8 pixels, every other parameter the same, so the kernels see
+   the same argument types as the cells);
+2. the methods' own kernels are compiled in groups that share nothing (`UNITS`), spread over the
+   worker processes so that two cores compile at once, each kernel in exactly one process;
+3. every worker runs the whole miniature once before its first cell (`ensure_warm`), which loads
+   the compiled code from the cache; anything still compiled there is recorded, so a gap in the
+   groups shows up in ``benchmarks/bench_first_run.py`` instead of in a cell's time.
+
+Each step records what it compiled (`CompileLog`), so "no kernel compiled twice" can be checked.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+
+__all__ = ["CompileLog", "compile_log", "miniature", "prepare", "compile_unit", "ensure_warm", "units_for", "UNITS"]
+
+#: Methods whose kernels overlap are compiled together: one group, one process.
+UNITS = (("reference",), ("point", "bilinear"), ("mip_nearest", "trilinear"), ("rip",), ("aniso",), ("ewa",), ("sat",))
+
+#: Relative compile cost of each group (seconds measured on the 2-core machine, cold cache), to
+#: balance the groups over processes: the largest first.
+_UNIT_COST = {"reference": 17.0, "point": 3.0, "mip_nearest": 12.0, "rip": 5.0, "aniso": 7.5, "ewa": 11.0, "sat": 9.0}
+
+
+class CompileLog:
+    """Which numba functions this process compiled (cache misses only: loads from the cache are
+    not compiles), and the time spent compiling them."""
+
+    def __init__(self):
+        self.compiled: list[str] = []
+        self.seconds = 0.0
+        self._open: list[float] = []
+
+    def names(self) -> list[str]:
+        return list(self.compiled)
+
+
+_LOG: CompileLog | None = None
+
+
+def compile_log() -> CompileLog:
+    """The process's compile log, listening to numba's ``numba:compile`` events from the first call."""
+    global _LOG
+    if _LOG is None:
+        from numba.core import event
+
+        log = CompileLog()
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                log._open.append(time.perf_counter())
+
+            def on_end(self, ev):
+                t0 = log._open.pop()
+                if not log._open:  # count nested compiles (callees) once, in the outermost
+                    log.seconds += time.perf_counter() - t0
+                d = ev.data["dispatcher"]
+                log.compiled.append(f"{d.py_func.__module__}.{d.py_func.__qualname__}{tuple(str(a) for a in ev.data['args'])}")
+
+        event.register("numba:compile", _Listener())
+        _LOG = log
+    return _LOG
+
+
+def miniature(study):
+    """(study, scenario): the study's first scenario at 8 x 8 pixels with one timing repeat and
+    two flicker frames: the same code paths and argument types as its cells, in milliseconds."""
+    scenario = dict(study.scenarios()[0])
+    scenario["resolution"] = 8
+    mini = dataclasses.replace(study, repeats=1, flicker_frames=min(study.flicker_frames, 2), save_frames=False)
+    return mini, scenario
+
+
+def units_for(study) -> list[tuple]:
+    """The study's methods in compile groups (`UNITS`), costliest first; methods in no group
+    (a user's plug-in filter) form one more group."""
+    names = [f.name for f in study.filters] + ["reference"]
+    groups, seen = [], set()
+    for unit in UNITS:
+        mine = tuple(n for n in unit if n in names)
+        if mine:
+            groups.append(mine)
+            seen.update(mine)
+    rest = tuple(n for n in dict.fromkeys(names) if n not in seen)
+    if rest:
+        groups.append(rest)
+    return sorted(groups, key=lambda g: -_UNIT_COST.get(g[0], 5.0))
+
+
+def _mini_fragments(study):
+    from aliasing.study.cells import scenario_fragments
+
+    mini, scenario = miniature(study)
+    return mini, scenario, scenario_fragments(mini, scenario)
+
+
+def prepare(study) -> None:
+    """Step 1, in the parent: compile the kernels every method shares (the rasterizer with the
+    cells' options, the pyramid and table builds, the parallel drivers' helpers)."""
+    from aliasing.filters._common import n_chunks
+
+    compile_log()
+    _, _, (scene, frags, _plan) = _mini_fragments(study)
+    tex = scene.textures["checker"]
+    tex.mip(True).packed(1)  # builds level 1: the 2x2 box kernel
+    n_chunks(1)
+
+
+def compile_unit(study, names) -> tuple[list[str], float]:
+    """Step 2: compile one group of methods on the miniature; returns what this call compiled and
+    the seconds it took."""
+    from aliasing.render import render
+    from aliasing.study.cells import method_frame
+
+    log = compile_log()
+    before, t0 = len(log.compiled), time.perf_counter()
+    mini, _, (scene, frags, _plan) = _mini_fragments(study)
+    specs = {f.name: f for f in study.filters}
+    for name in names:
+        spec = specs.get(name)
+        method_frame(scene, spec, frags, name=name)
+        render(scene, filter_name=name)  # the renderer's fused passes (the report and the views render through it)
+    return log.compiled[before:], time.perf_counter() - t0
+
+
+_WARM: set = set()
+
+
+def ensure_warm(study) -> list[str]:
+    """Step 3, once per process and study: the whole miniature (every method, metric and flicker
+    frame), so that no timed call compiles or loads code. Returns what had still to be compiled."""
+    key = (tuple(f.key for f in study.filters), tuple(study.metrics), study.flicker_frames > 1, repr(study.scene))
+    if key in _WARM:
+        return []
+    from aliasing.study.cells import run_scenario
+
+    log = compile_log()
+    before = len(log.compiled)
+    mini, scenario = miniature(study)
+    run_scenario(mini, scenario, list(mini.filters), warm=False)
+    _WARM.add(key)
+    return log.compiled[before:]
