@@ -148,6 +148,11 @@ def _view(args) -> int:
             raise ValueError
     except ValueError:
         raise AliasingError(f"--window must be WIDTHxHEIGHT in pixels, each 200..8192 (e.g. 1800x1000), got {args.window!r}") from None
+    from aliasing.components import require
+
+    require("views")
+    if args.html:
+        require("html")  # before any work
     off = bool(args.screenshot or args.html)
     if not off and not os.environ.get("DISPLAY"):
         raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
@@ -247,6 +252,10 @@ def main(argv=None) -> int:
         return args.func(args)
     except AliasingError as e:
         print(f"aliasing {args.command}: error: {e}", file=sys.stderr)
+        return 2
+    except ImportError as e:  # an optional module that `aliasing.components` does not guard
+        print(f"aliasing {args.command}: error: a Python module this command needs is missing ({type(e).__name__}: "
+              f"{' '.join(str(e).split())}); run `pip install -e .` (the project's dependencies) and try again", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"aliasing {args.command}: interrupted", file=sys.stderr)

@@ -15,6 +15,7 @@ __all__ = [
     "FilterError",
     "GeometryError",
     "CameraError",
+    "MissingComponentError",
     "suggest",
 ]
 
@@ -41,6 +42,10 @@ class TextureError(AliasingError, ValueError):
 
 class FilterError(AliasingError, ValueError):
     """An unknown filter or filter option, or filter inputs of the wrong shape."""
+
+
+class MissingComponentError(AliasingError, ImportError):
+    """A feature needs a Python module that is not installed (`aliasing.components`)."""
 
 
 def suggest(name: str, valid) -> str:

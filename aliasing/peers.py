@@ -46,6 +46,9 @@ class GLRenderer:
     """Renders meshes with one texture through OpenGL 3.3 on an EGL standalone context."""
 
     def __init__(self, width: int, height: int):
+        from aliasing.components import require
+
+        require("gl")
         import moderngl
 
         self.moderngl = moderngl

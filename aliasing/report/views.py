@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from aliasing.atomic import atomic_path
-from aliasing.errors import AliasingError
+from aliasing.errors import AliasingError, MissingComponentError
 from aliasing.filters import FilterOptions, get_filter
 from aliasing.filters.aniso import probe_offset, probe_setup
 from aliasing.filters.ewa import weights as ewa_weights
@@ -191,6 +191,9 @@ def colour_values(scene, frags, pixels, colour_by: str, options=None) -> np.ndar
 
 
 def _pv():
+    from aliasing.components import require
+
+    require("views")
     import pyvista as pv
 
     return pv
@@ -612,13 +615,17 @@ class FootprintViews:
         path = Path(path)
         if path.suffix.lower() != ".html":
             raise ViewError(f"--html must be an .html file, got {str(path)!r}")
+        from aliasing.components import require
+
+        require("html")
         try:
             trame = self.plotter.trame
-        except (AttributeError, ImportError) as e:  # pragma: no cover - trame-pyvista is a dependency
-            raise ViewError(f"--html needs trame-pyvista (pip install trame-pyvista): {e}") from None
-        with atomic_path(path) as tmp:
-            trame.export_html(tmp)
-            _add_titles(tmp, self._titles)
+            with atomic_path(path) as tmp:
+                trame.export_html(tmp)
+                _add_titles(tmp, self._titles)
+        except ImportError as e:  # a module trame-pyvista loads that `components` does not list yet
+            raise MissingComponentError(f"--html could not load {e.name or 'a module'!r} ({type(e).__name__}: "
+                                        f"{' '.join(str(e).split())}); run `pip install -e .` or install it") from None
         return path
 
     def show(self):
@@ -650,26 +657,56 @@ def render_report_views(scene_data: dict, out_dir, *, stem: str = "footprints", 
     except subprocess.TimeoutExpired:
         return {"error": f"the 3D views took over {VIEW_TIMEOUT_S} s to render"}
     lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-    if proc.returncode != 0 or not lines:
-        tail = " ".join((proc.stderr or "").strip().splitlines()[-3:])[-400:]
-        return {"error": f"VTK could not render the 3D views off screen here (exit {proc.returncode}: {tail}); "
-                         "install Mesa's EGL and GL drivers (apt-get install libegl1 libgl1-mesa-dri) and write the report again"}
-    return json.loads(lines[-1])
+    answer = json.loads(lines[-1]) if lines else {}
+    if proc.returncode == 0 and "png" in answer:
+        return answer
+    return {"error": _why_no_views(answer, proc.returncode, proc.stderr or "")}
+
+
+_MESA_FIX = "install Mesa's EGL and GL drivers (apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) and write the report again"
+_GL_WORDS = ("egl", "glx", "opengl", "libgl", "display", "mesa", "vtkxopengl", "vtkegl", "render window")
+
+
+def _why_no_views(answer: dict, returncode: int, stderr: str) -> str:
+    """The report's sentence for views that could not be made: the actual cause (the child's
+    exception type and message, or how it died) and the fix that matches it."""
+    if "error_type" in answer:
+        kind, msg, stage = answer["error_type"], answer["error_message"], answer.get("stage", "rendering")
+        if kind == "MissingComponentError":
+            return f"{msg}"
+        if kind in ("ImportError", "ModuleNotFoundError"):
+            return f"{stage} failed ({kind}: {msg}); run `pip install -e .` to install the project's dependencies, then write the report again"
+        fix = _MESA_FIX if any(w in msg.lower() for w in _GL_WORDS) else (
+            "run `aliasing view` on the scenario with --screenshot to see the whole error")
+        return f"{stage} failed ({kind}: {msg}); {fix}"
+    how = f"signal {-returncode}" if returncode < 0 else f"exit {returncode}"
+    tail = " ".join(stderr.strip().splitlines()[-3:])[-400:]
+    fix = _MESA_FIX if (returncode < 0 or any(w in stderr.lower() for w in _GL_WORDS)) else (
+        "run `aliasing view` on the scenario with --screenshot to see the whole error")
+    return f"VTK stopped while rendering the 3D views off screen ({how}{': ' + tail if tail else ''}); {fix}"
 
 
 def _report_job():
-    """Child process of `render_report_views`: a JSON job on stdin, a JSON answer on stdout."""
+    """Child process of `render_report_views`: a JSON job on stdin, a JSON answer on stdout: the
+    paths and the selected pixel, or the exception's type and message and the stage it stopped at."""
     import json
     import sys
 
     from aliasing.scene import parse_scene
 
     job = json.loads(sys.stdin.read())
-    pv = _pv()
-    pv.OFF_SCREEN = True
-    views = FootprintViews(parse_scene(job["scene"], source="<report scenario>"), off_screen=True, window_size=tuple(job["window"]))
-    views.screenshot(job["png"])
-    views.export_html(job["html"])
+    stage = "loading pyvista"
+    try:
+        pv = _pv()
+        pv.OFF_SCREEN = True
+        stage = "rendering the views off screen"
+        views = FootprintViews(parse_scene(job["scene"], source="<report scenario>"), off_screen=True, window_size=tuple(job["window"]))
+        views.screenshot(job["png"])
+        stage = "exporting the interactive vtk.js page"
+        views.export_html(job["html"])
+    except Exception as e:  # the report says what happened; a crash (signal) is read from the exit status
+        print(json.dumps({"error_type": type(e).__name__, "error_message": " ".join(str(e).split())[:600], "stage": stage}))
+        sys.exit(1)
     print(json.dumps({"png": job["png"], "html": job["html"], "pixel": list(views.selected), "lod": views.footprint.lod,
                       "anisotropy": views.footprint.anisotropy}))
     views.close()
