@@ -37,6 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.raster.projective import depth_limits, object_offsets, projective_maps
 from aliasing.texture.wrap import wrap_index
 
@@ -232,8 +233,16 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
 
 @njit(cache=True, parallel=True)
 def _reference_kernel(maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact, image, fallbacks):
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):  # serial rows in a parallel driver: see aliasing.parallel.CHUNK
+        _reference_rows(c * CHUNK, min(n, (c + 1) * CHUNK), maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact,
+                        image, fallbacks)
+
+
+@njit(cache=True)
+def _reference_rows(k0, k1, maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact, image, fallbacks):
     nc = cells.shape[2]
-    for k in prange(idx.shape[0]):
+    for k in range(k0, k1):
         p = idx[k]
         r = p // width
         c = p - r * width

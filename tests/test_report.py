@@ -99,7 +99,11 @@ def test_report_without_3d_views_says_why(tmp_path, monkeypatch):
     from aliasing.report import views
 
     assert "error" in views.render_report_views({"camera": {"fov_y": "wide"}}, tmp_path / "f")  # a failing child process
-    monkeypatch.setattr(views, "render_report_views", lambda *a, **k: {"error": "VTK could not render (test)"})
+    class Failed:
+        def result(self):
+            return {"error": "VTK could not render (test)"}
+
+    monkeypatch.setattr(views, "start_report_views", lambda *a, **k: Failed())
     study = parse_study({"axes": {"distance": [2.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [32], "checks": [4],
                                   "resolution": [32]},
                          "filters": [{"name": "bilinear"}, {"name": "reference"}],

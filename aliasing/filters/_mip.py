@@ -7,7 +7,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import CHUNK, check_inputs, n_chunks
+from aliasing.filters._common import check_inputs
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions

@@ -26,7 +26,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import CHUNK, check_inputs, n_chunks
+from aliasing.filters._common import check_inputs
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions

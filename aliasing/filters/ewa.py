@@ -30,7 +30,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import CHUNK, check_inputs, n_chunks, texel
+from aliasing.filters._common import check_inputs, texel
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.texture.wrap import wrap_index

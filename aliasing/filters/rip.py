@@ -29,7 +29,8 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import CHUNK, check_inputs, n_chunks
+from aliasing.filters._common import check_inputs
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions

@@ -28,7 +28,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import CHUNK, check_inputs, n_chunks
+from aliasing.filters._common import check_inputs
+from aliasing.parallel import CHUNK, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 

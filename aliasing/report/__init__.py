@@ -126,6 +126,16 @@ def write_report(results_dir, out_html) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     figdir = out.parent / f"{out.stem}_figures"
     figdir.mkdir(exist_ok=True)
+    names = [n for n in F._filters(df) if n != "reference"]
+    methods = dict(zip(df["filter"], df["method"]))
+    scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
+    cand = F._first(df[(df["method"] != "reference")], [])
+    worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
+    scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
+    # the 3D footprint views render in a child process (see render_report_views), meanwhile the figures
+    from aliasing.report.views import start_report_views
+
+    views_job = start_report_views(_scenario_scene_data(study, scenario), figdir)
     F.style()
     figs = {}
 
@@ -139,12 +149,6 @@ def write_report(results_dir, out_html) -> Path:
     add("accuracy_vs_time", F.accuracy_vs_time(df), "RMS error against shading time; the dashed line joins the filters on the Pareto front of the means.")
     add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
 
-    names = [n for n in F._filters(df) if n != "reference"]
-    methods = dict(zip(df["filter"], df["method"]))
-    scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
-    cand = F._first(df[(df["method"] != "reference")], [])
-    worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
-    scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
     frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99))
     rows = np.nonzero(mask.any(axis=1))[0]
     r0 = int(rows[0]) if len(rows) else 0
@@ -156,10 +160,7 @@ def write_report(results_dir, out_html) -> Path:
     add("ablation", F.pair_figure(abl, "MIP levels averaged in linear light against encoded values (sRGB checker)"),
         "Averaging sRGB-encoded values darkens the far field: a black/white checker should average to 0.5 linear (188 in 8-bit sRGB), not 0.214 (128).")
 
-    # the 3D footprint views of the same scenario (a child process: see render_report_views)
-    from aliasing.report.views import render_report_views
-
-    views = render_report_views(_scenario_scene_data(study, scenario), figdir)
+    views = views_job.result()  # the 3D footprint views of the same scenario
     if "error" not in views:
         views["src"] = _img(Path(views["png"]).read_bytes())
         views["page_b64"] = base64.b64encode(Path(views["html"]).read_bytes()).decode()

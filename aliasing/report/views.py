@@ -643,7 +643,36 @@ def render_report_views(scene_data: dict, out_dir, *, stem: str = "footprints", 
     """The footprint views of a scene (given as a parsed-TOML mapping) for a report, rendered in a
     child process so that a machine whose VTK cannot render off screen (no EGL/GL libraries)
     costs the report its views, not the report: ``{"png", "html", "pixel"}`` paths and the
-    selected pixel, or ``{"error": why}``."""
+    selected pixel, or ``{"error": why}`` (the actual cause and the fix that matches it)."""
+    return start_report_views(scene_data, out_dir, stem=stem, window_size=window_size).result()
+
+
+class _ViewsJob:
+    """A running `render_report_views` child: `result` waits for its answer."""
+
+    def __init__(self, proc, job):
+        self.proc, self.job = proc, job
+
+    def result(self) -> dict:
+        import json
+        import subprocess
+
+        try:
+            stdout, stderr = self.proc.communicate(timeout=VIEW_TIMEOUT_S)
+        except subprocess.TimeoutExpired:
+            self.proc.kill()
+            self.proc.communicate()
+            return {"error": f"the 3D views took over {VIEW_TIMEOUT_S} s to render; run `aliasing view` on the scenario to see why"}
+        lines = [ln for ln in stdout.splitlines() if ln.startswith("{")]
+        answer = json.loads(lines[-1]) if lines else {}
+        if self.proc.returncode == 0 and "png" in answer:
+            return answer
+        return {"error": _why_no_views(answer, self.proc.returncode, stderr or "")}
+
+
+def start_report_views(scene_data: dict, out_dir, *, stem: str = "footprints", window_size=(1800, 1000)) -> _ViewsJob:
+    """Start `render_report_views` in its child process and return at once (the report draws its
+    figures meanwhile)."""
     import json
     import subprocess
     import sys
@@ -651,16 +680,15 @@ def render_report_views(scene_data: dict, out_dir, *, stem: str = "footprints", 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     job = {"scene": scene_data, "png": str(out_dir / f"{stem}.png"), "html": str(out_dir / f"{stem}.html"), "window": list(window_size)}
-    try:
-        proc = subprocess.run([sys.executable, "-m", "aliasing.report.views"], input=json.dumps(job), capture_output=True, text=True,
-                              timeout=VIEW_TIMEOUT_S, env={**os.environ, "PYVISTA_OFF_SCREEN": "true"})
-    except subprocess.TimeoutExpired:
-        return {"error": f"the 3D views took over {VIEW_TIMEOUT_S} s to render"}
-    lines = [ln for ln in proc.stdout.splitlines() if ln.startswith("{")]
-    answer = json.loads(lines[-1]) if lines else {}
-    if proc.returncode == 0 and "png" in answer:
-        return answer
-    return {"error": _why_no_views(answer, proc.returncode, proc.stderr or "")}
+    proc = subprocess.Popen([sys.executable, "-m", "aliasing.report.views"], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env={**os.environ, "PYVISTA_OFF_SCREEN": "true"})
+    try:  # the job is small (a scene mapping): it fits the pipe, and the child reads it first
+        proc.stdin.write(json.dumps(job))
+        proc.stdin.close()
+    except BrokenPipeError:  # the child died at start: result() reads why
+        pass
+    proc.stdin = None  # closed: communicate() must not flush it
+    return _ViewsJob(proc, job)
 
 
 _MESA_FIX = "install Mesa's EGL and GL drivers (apt-get install libegl1 libegl-mesa0 libgl1-mesa-dri) and write the report again"

@@ -106,7 +106,7 @@ def _mini_fragments(study):
 def prepare(study) -> None:
     """Step 1, in the parent: compile the kernels every method shares (the rasterizer with the
     cells' options, the pyramid and table builds, the parallel drivers' helpers)."""
-    from aliasing.filters._common import n_chunks
+    from aliasing.parallel import n_chunks
 
     compile_log()
     _, _, (scene, frags, _plan) = _mini_fragments(study)
