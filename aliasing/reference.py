@@ -242,17 +242,19 @@ def _reference_kernel(maps, inverses, limits, gtri, idx, width, cells, mode, bor
 @njit(cache=True)
 def _reference_rows(k0, k1, maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact, image, fallbacks):
     nc = cells.shape[2]
+    acc = np.zeros(4)  # scratch, once per range (a heap allocation per pixel cost more than many pixels' work)
+    ys = np.empty(MAX_BREAKS)
     for k in range(k0, k1):
         p = idx[k]
         r = p // width
         c = p - r * width
         t = gtri[r, c]
         m = maps[t]
-        acc = np.zeros(4)
+        for ch in range(4):
+            acc[ch] = 0.0
         total = -1.0
         fb = 0
         if exact:
-            ys = np.empty(MAX_BREAKS)
             total = _exact_pixel(m, inverses[t], limits[t], r, c, cells, mode, border, acc, ys)
             if total < 0.0:
                 fb = 1

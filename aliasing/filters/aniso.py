@@ -97,13 +97,13 @@ def _aniso_lods(jac, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out,
 @njit(cache=True)
 def _aniso_rows(k0, k1, buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
     nc = out.shape[1]
+    first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
+    probe = np.zeros(4)
     for k in range(k0, k1):
         for ch in range(nc):
             out[k, ch] = 0.0
         n, _, _, ax, ay = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
         d1, d2, f = linear_levels(lam[k], q)
-        first = np.zeros(4)
-        probe = np.zeros(4)
         for p in range(n):
             t = probe_offset(p, n)
             u = uv[k, 0] + t * ax / w0

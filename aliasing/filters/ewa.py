@@ -100,15 +100,16 @@ def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
 
 
 @njit(cache=True)
-def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight):
-    """EWA in one level, added to acc with ``weight``; returns the number of texels read."""
+def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight, tmp, ref):
+    """EWA in one level, added to acc with ``weight``; returns the number of texels read. ``tmp``
+    and ``ref`` are 4-channel scratch arrays (the caller's, reused across pixels)."""
     w = widths[lev]
     h = heights[lev]
     tex = level_view(buf, off, widths, heights, nc, lev)
     ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h)
     floor_w = math.exp(-ALPHA)
-    tmp = np.zeros(4)
-    ref = np.zeros(4)
+    for ch in range(4):
+        tmp[ch] = 0.0
     # weighted mean accumulated relative to the texel nearest the centre: exact for a constant texture
     ri = wrap_index(np.int64(math.floor(ss + 0.5)), w, mode)
     rj = wrap_index(np.int64(math.floor(tt + 0.5)), h, mode)
@@ -143,6 +144,8 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_
               ratio_out, texels_out):
     nc = out.shape[1]
     q = widths.shape[0] - 1
+    tmp = np.zeros(4)  # scratch, once per range
+    ref = np.zeros(4)
     for k in range(k0, k1):
         for ch in range(nc):
             out[k, ch] = 0.0
@@ -164,9 +167,9 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_
         f = lam - il
         i0 = min(il, q)
         i1 = min(il + 1, q)
-        texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], 1.0 - f)
+        texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], 1.0 - f, tmp, ref)
         if f > 0.0:
-            texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], f)
+            texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], f, tmp, ref)
 
 
 @njit(cache=True, parallel=True)
