@@ -22,7 +22,8 @@ from aliasing.geometry import mappings
 from aliasing.metrics import aliasing_error, rmse, undersampled_mask
 from aliasing.raster import rasterize
 from aliasing.reference import reference_image
-from aliasing.render import METHODS, shade
+from aliasing.filters import filter_names
+from aliasing.render import shade
 from aliasing.texture import checkerboard
 
 __all__ = ["mapping_statistics", "anisotropy", "load_mapping_study", "SHAPES"]
@@ -38,17 +39,20 @@ def anisotropy(jac: np.ndarray) -> np.ndarray:
         return np.where(s[:, 1] > 0, s[:, 0] / s[:, 1], np.inf)
 
 
-def mapping_statistics(shapes=("cylinder", "cube", "sphere"), filters=("bilinear", "trilinear", "rip", "aniso", "ewa", "sat"),
-                       *, resolution: int = 192, texture_size: int = 256, checks: int = 16, camera_distance: float = 3.5):
-    """A DataFrame, one row per (shape, filter); see the module docstring."""
+def mapping_statistics(shapes=("cylinder", "cube", "sphere"), filters=None, *, resolution: int = 192, texture_size: int = 256, checks: int = 16, camera_distance: float = 3.5):
+    """A DataFrame, one row per (shape, filter); see the module docstring. ``filters``: default
+    every registered filter."""
     import pandas as pd
+
+    valid = filter_names()
+    filters = valid if filters is None else filters
 
     for s in shapes:
         if s not in SHAPES:
             raise AliasingError(f"unknown shape {s!r}{suggest(s, SHAPES)}; valid: {', '.join(SHAPES)}")
     for f in filters:
-        if f not in METHODS or f == "reference":
-            raise AliasingError(f"unknown filter {f!r}{suggest(f, METHODS)}")
+        if f not in valid:
+            raise AliasingError(f"unknown filter {f!r}{suggest(f, valid)}; valid filters: {', '.join(valid)}")
     # looking down at the shapes from above the equator, so the cube shows three faces
     eye = camera_distance * np.array([0.55, 0.45, 0.70]) / np.linalg.norm([0.55, 0.45, 0.70])
     cam = Camera(position=tuple(eye), target=(0, 0, 0), width=resolution, height=resolution, fov_y=45)

@@ -21,17 +21,21 @@ effect on, which the tests use to show that skipping changes nothing:
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from aliasing.filters import FOOTPRINT_FREE
+from aliasing.errors import AliasingError
+from aliasing.filters import get_descriptor
 
-__all__ = ["Effect", "Plan", "make_plan", "MIP_FILTERS"]
+__all__ = ["Effect", "Plan", "PlanError", "make_plan", "EFFECTS", "REFERENCE_COST"]
 
-MIP_FILTERS = frozenset({"mip_nearest", "trilinear", "aniso", "ewa"})
-#: Rough cost per covered pixel, in bilinear lookups, for the expected-cost column.
-_COST = {"point": 0.3, "bilinear": 1.0, "mip_nearest": 1.5, "trilinear": 2.0, "rip": 4.0, "aniso": 8.0, "ewa": 20.0, "sat": 3.0, "reference": 10.0}
+#: Rough cost per covered pixel of the reference, in bilinear lookups (filters carry their own).
+REFERENCE_COST = 10.0
+
+
+class PlanError(AliasingError, KeyError):
+    """A plan was asked about an effect it does not have."""
 
 
 @dataclass(frozen=True)
@@ -44,20 +48,49 @@ class Effect:
 
 @dataclass(frozen=True)
 class Plan:
-    effects: tuple
+    """Which effects a frame computes: typed fields the renderer and the study read, and for
+    each a reason and an expected cost (``notes``: (name, reason, cost) in print order).
+
+    `Plan.full()` sets every field on; `Plan.union` is the plan that serves several (a study's
+    scenario shades every filter from one rasterization)."""
+
+    perspective: bool = True
+    clipping: bool = True
+    z_buffer: bool = True
+    footprints: bool = True
+    pyramids: bool = True
+    rip_pyramid: bool = True
+    sat_table: bool = True
+    decode: bool = True
+    reference: bool = True
+    temporal: bool = True
     forced: bool = False
+    notes: tuple = ()
 
     def on(self, name: str) -> bool:
-        for e in self.effects:
-            if e.name == name:
-                return e.on
-        raise KeyError(f"no effect {name!r} in the plan; effects: {', '.join(e.name for e in self.effects)}")
+        if name not in EFFECTS:
+            raise PlanError(f"no effect {name!r} in the plan; effects: {', '.join(EFFECTS)}")
+        return bool(getattr(self, name))
+
+    @property
+    def effects(self) -> tuple:
+        why = {n: (r, c) for n, r, c in self.notes}
+        out = [Effect(n, self.on(n), *why.get(n, ("forced on" if self.forced else "", ""))) for n in EFFECTS]
+        if "shading" in why:
+            out.append(Effect("shading", True, *why["shading"]))
+        return tuple(out)
 
     @classmethod
     def full(cls) -> "Plan":
         """Every effect on, unconditionally (the reference path the plan is checked against)."""
-        names = ("perspective", "clipping", "z_buffer", "footprints", "pyramids", "rip_pyramid", "sat_table", "decode", "reference", "temporal")
-        return cls(tuple(Effect(n, True, "forced on") for n in names), forced=True)
+        return cls(**{n: True for n in EFFECTS}, forced=True)
+
+    @classmethod
+    def union(cls, plans) -> "Plan":
+        """Each effect on where any of ``plans`` has it on (the notes of the first)."""
+        plans = list(plans)
+        merged = {n: any(p.on(n) for p in plans) for n in EFFECTS}
+        return replace(plans[0], **merged, forced=any(p.forced for p in plans))
 
     def __str__(self) -> str:
         w = max(len(e.name) for e in self.effects)
@@ -65,6 +98,10 @@ class Plan:
         for e in self.effects:
             lines.append(f"{e.name:{w}s}  {'on ' if e.on else 'off'}  {e.reason:62s} {e.cost}")
         return "\n".join(lines)
+
+
+#: The planned effects, in print order (every boolean field of `Plan` but ``forced``).
+EFFECTS = tuple(f.name for f in fields(Plan) if f.type in (bool, "bool") and f.name != "forced")
 
 
 def _flat_injective(obj) -> bool:
@@ -104,18 +141,20 @@ def make_plan(scene, *, filter_name: str | None = None, diagnostics: bool = Fals
     single = len(scene.objects) == 1 and _flat_injective(scene.objects[0])
     eff.append(Effect("z_buffer", not single, "one flat plane or grid: no two fragments can overlap" if single else
                       f"{len(scene.objects)} objects or a general mesh: fragments may overlap", "0" if single else f"~{px} depth tests"))
-    # footprints
-    need_j = name not in FOOTPRINT_FREE and name != "reference" or (diagnostics and name not in ("reference",))
-    why = (f"{name} ignores the footprint" if name in FOOTPRINT_FREE else "the reference integrates the exact projective map") if not need_j else \
-        (f"{name} chooses levels from the Jacobian" if name not in FOOTPRINT_FREE else "diagnostics asked for")
+    # footprints, pyramids and tables: what the filter's descriptor says it reads
+    desc = None if name == "reference" else get_descriptor(name)
+    need_j = desc is not None and (desc.footprint or diagnostics)
+    why = ("the reference integrates the exact projective map" if desc is None else f"{name} ignores the footprint") if not need_j else \
+        (f"{name} chooses levels from the Jacobian" if desc.footprint else "diagnostics asked for")
     eff.append(Effect("footprints", need_j, why, f"~{px} Jacobians" if need_j else "0"))
-    # pyramids and tables
-    eff.append(Effect("pyramids", name in MIP_FILTERS, "MIP levels built lazily: only those the frame touches (none if nothing minifies)"
-                      if name in MIP_FILTERS else f"{name} reads no MIP levels", "<= 4/3 x texture" if name in MIP_FILTERS else "0"))
-    eff.append(Effect("rip_pyramid", name == "rip", "rip reads RIP levels (lazily)" if name == "rip" else "only the rip filter uses a RIP map",
-                      "<= 4 x texture" if name == "rip" else "0"))
-    eff.append(Effect("sat_table", name == "sat", "sat reads a summed-area table" if name == "sat" else "only the sat filter uses one",
-                      "~2 x texture (float64)" if name == "sat" else "0"))
+    reads = desc.reads if desc is not None else frozenset()
+    mip, rip, sat = "mip" in reads, "rip" in reads, "sat" in reads
+    eff.append(Effect("pyramids", mip, "MIP levels built lazily: only those the frame touches (none if nothing minifies)"
+                      if mip else f"{name} reads no MIP levels", "<= 4/3 x texture" if mip else "0"))
+    eff.append(Effect("rip_pyramid", rip, f"{name} reads RIP levels (lazily)" if rip else f"{name} reads no RIP map",
+                      "<= 4 x texture" if rip else "0"))
+    eff.append(Effect("sat_table", sat, f"{name} reads a summed-area table" if sat else f"{name} reads no summed-area table",
+                      "~2 x texture (float64)" if sat else "0"))
     # colour decoding
     srgb = sorted(n for n, t in scene.textures.items() if t.encoding == "srgb")
     eff.append(Effect("decode", bool(srgb), f"sRGB textures decoded once to linear light: {', '.join(srgb)}" if srgb else
@@ -126,9 +165,10 @@ def make_plan(scene, *, filter_name: str | None = None, diagnostics: bool = Fals
 
     eff.append(Effect("reference", need_ref, ("the filter is the reference" if name == "reference" else f"metrics {', '.join(metrics)} compare with it")
                       + f"; exact, stratified fallback {DEFAULT_SAMPLES} sub-scanlines per cell row" if need_ref else "no metric asks for the ground truth",
-                      f"~{_COST['reference']:.0f} bilinear lookups / px" if need_ref else "0"))
+                      f"~{REFERENCE_COST:.0f} bilinear lookups / px" if need_ref else "0"))
     temporal = "flicker" in metrics and temporal_frames > 1
     eff.append(Effect("temporal", temporal, f"flicker needs {temporal_frames} frames under sub-pixel motion" if temporal else
                       "no flicker metric: one frame", f"{temporal_frames} x (frame + reference)" if temporal else "0"))
-    eff.append(Effect("shading", True, f"{name}", f"~{_COST.get(name, 1.0) * px / 1e6:.2f} M bilinear-lookup equivalents"))
-    return Plan(tuple(eff))
+    cost = REFERENCE_COST if desc is None else desc.cost
+    eff.append(Effect("shading", True, f"{name}", f"~{cost * px / 1e6:.2f} M bilinear-lookup equivalents"))
+    return Plan(**{e.name: e.on for e in eff if e.name in EFFECTS}, notes=tuple((e.name, e.reason, e.cost) for e in eff))

@@ -7,23 +7,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import FILTERS, FUSED_MIP_SHADERS, FUSED_SHADERS, get_filter
+from aliasing.filters import filter_names, get_descriptor
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
-__all__ = ["Frame", "render", "shade", "METHODS", "check_method"]
+__all__ = ["Frame", "render", "shade", "method_names", "check_method"]
 
-#: What ``render`` accepts as a filter: every registered filter and the ground-truth reference.
-METHODS = tuple(FILTERS) + ("reference",)
+
+def method_names() -> list[str]:
+    """What ``render`` accepts as a method: every registered filter and the ground-truth reference."""
+    return filter_names() + ["reference"]
 
 
 def check_method(name: str) -> str:
     """``name`` if it is a filter or "reference", else a FilterError listing the valid ones."""
     if name == "reference":
         return name
-    get_filter(name)
+    get_descriptor(name)
     return name
 
 
@@ -55,7 +57,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     footprint filter's per-pixel diagnostics in covered-pixel order (one object's; the last one's
     when there are several).
     """
-    sample = get_filter(filter_name)
+    desc = get_descriptor(filter_name)
     h, w = fragments.shape
     image = np.empty((h, w, 3))
     fill_uncovered(image, fragments.mask, np.asarray(background, dtype=np.float64))  # every covered pixel is shaded below
@@ -66,11 +68,8 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         idx = fragments.pixel_indices(ids == k if len(textures) > 1 else None)
         if not len(idx):
             continue
-        if filter_name in FUSED_SHADERS:
-            FUSED_SHADERS[filter_name](tex, fragments.uv, idx, image)
-            continue
-        if filter_name in FUSED_MIP_SHADERS and options.derivatives == "exact" and FUSED_MIP_SHADERS[filter_name](
-                tex, fragments, idx, image, options, diagnostics=diagnostics):
+        # the filter's fused pass where it has one and it applies; else gather -> sample -> scatter
+        if desc.shade is not None and desc.shade(tex, fragments, idx, image, options, diagnostics):
             continue
         if options.derivatives == "quad":
             if meshes is None or camera is None:
@@ -81,7 +80,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         else:
             jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
         kw = {} if diagnostics is None else {"diagnostics": diagnostics}
-        colours = sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
+        colours = desc.sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
     return image
 
@@ -123,7 +122,8 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
         image = shade(frags, textures, name, settings.options, settings.background, meshes=meshes, camera=scene.camera)
         counters["reference_pixels"] = 0
     t2 = time.perf_counter()
-    counters["pyramid_levels"] = sum(len(p.built_keys()) for t in textures for k, p in t._pyramids.items() if k[0] == "mip")
-    counters["rip_levels"] = sum(len(p.built_keys()) for t in textures for k, p in t._pyramids.items() if k[0] == "rip")
-    counters["sat_tables"] = sum(1 for t in textures for k in t._pyramids if k[0] == "sat")
+    built = [t.built() for t in textures]
+    counters["pyramid_levels"] = sum(b["mip_levels"] for b in built)
+    counters["rip_levels"] = sum(b["rip_levels"] for b in built)
+    counters["sat_tables"] = sum(b["sat_tables"] for b in built)
     return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1}, counters, plan)

@@ -40,7 +40,7 @@ import numpy as np
 
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing.errors import AliasingError, SceneError, suggest
-from aliasing.filters import FILTERS, FilterOptions
+from aliasing.filters import FilterOptions, filter_names
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
 from aliasing.texture import Texture, checkerboard, read_texture
@@ -353,7 +353,7 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     except AliasingError as e:
         ctx.fail("render.options", f"is invalid: {e}")
     return RenderSettings(
-        filter=ctx.choice(t, "filter", "render", tuple(FILTERS) + ("reference",), "bilinear"),
+        filter=ctx.choice(t, "filter", "render", tuple(filter_names()) + ("reference",), "bilinear"),
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18)),
         options=options,

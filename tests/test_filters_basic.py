@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aliasing.errors import FilterError
-from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.filters import FilterOptions, filter_names, get_filter
 from aliasing.texture import Texture
 
 EPS = np.finfo(np.float64).eps
@@ -100,7 +100,7 @@ def test_bilinear_equals_scipy_map_coordinates_grid_wrap():
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
 
 
-@pytest.mark.parametrize("name", list(FILTERS))
+@pytest.mark.parametrize("name", filter_names())
 @pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp", "border"])
 def test_constant_texture_stays_constant(name, mode):
     c = np.float32(0.3)

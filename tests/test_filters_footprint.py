@@ -6,7 +6,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from aliasing.camera import Camera
-from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.filters import FilterOptions, filter_names, get_filter
 from aliasing.geometry import checker_plane
 from aliasing.raster import rasterize
 from aliasing.texture import Texture, checkerboard
@@ -126,7 +126,7 @@ def test_grazing_planes_every_footprint_filter(obliquity):
 
 @settings(max_examples=300, deadline=None)
 @given(j=st.lists(st.floats(-1e4, 1e4), min_size=4, max_size=4), u=st.floats(-100, 100), v=st.floats(-100, 100),
-       name=st.sampled_from(sorted(FILTERS)))
+       name=st.sampled_from(sorted(filter_names())))
 def test_every_filter_stays_within_the_texel_range(j, u, v, name):
     data = np.random.default_rng(23).random((8, 16, 1)).astype(np.float32)  # exactly the texels
     out = get_filter(name)(Texture(data), [[u, v]], np.array(j).reshape(1, 2, 2))[0, 0]

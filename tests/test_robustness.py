@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 
 from aliasing.camera import Camera, depth_from_z
 from aliasing.errors import AliasingError, SceneError
-from aliasing.filters import FILTERS, FilterOptions, get_filter
+from aliasing.filters import FilterOptions, filter_names, get_filter
 from aliasing.filters.lod import lod
 from aliasing.geometry import Mesh, checker_plane
 from aliasing.raster import rasterize
@@ -41,7 +41,7 @@ def test_tiny_textures_work_with_every_filter(shape):
     tex = Texture(data)
     uv = np.random.default_rng(1).uniform(-3, 3, (50, 2))
     jac = np.random.default_rng(2).normal(0, 5, (50, 2, 2))
-    for name in FILTERS:
+    for name in filter_names():
         out = get_filter(name)(tex, uv, jac)
         lin = tex.linear  # float32 texels
         assert np.all(np.isfinite(out)) and out.min() >= float(lin.min()) - 1e-9 and out.max() <= float(lin.max()) + 1e-9, name
@@ -117,7 +117,7 @@ def test_barycentrics_finite_and_summing_to_one(pts):
 
 @settings(max_examples=CI_EXAMPLES, deadline=None)
 @given(j=st.lists(st.one_of(st.just(0.0), st.floats(-1e12, 1e12), st.floats(-1e-12, 1e-12)), min_size=4, max_size=4),
-       u=st.floats(-1e5, 1e5), v=st.floats(-1e5, 1e5), name=st.sampled_from(sorted(FILTERS)),
+       u=st.floats(-1e5, 1e5), v=st.floats(-1e5, 1e5), name=st.sampled_from(sorted(filter_names())),
        wrap=st.sampled_from(["repeat", "mirror", "clamp", "border"]))
 def test_every_filter_output_within_the_texels_it_can_read(j, u, v, name, wrap):
     data = np.random.default_rng(31).random((8, 16, 1)).astype(np.float32)

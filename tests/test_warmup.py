@@ -59,7 +59,7 @@ def test_first_cell_of_a_fresh_worker_is_timed_like_the_same_cell_again(tmp_path
     ours = [c for c in compiled["step"] if c.startswith("aliasing.")]
     assert ours, "the cache was not empty: nothing was compiled, so nothing was tested"
     assert len(ours) == len(set(ours)), "a kernel was compiled twice in the compile step"
-    assert compiled["workers"] == [], f"the workers still compiled {compiled['workers']}: a gap in warmup.UNITS"
+    assert compiled["workers"] == [], f"the workers still compiled {compiled['workers']}: a gap in warmup.units_for"
     first = load_results(tmp_path / "a")
     shutil.rmtree(tmp_path / "a" / "cells")
     again = run_study(load_study(study_file), tmp_path / "a", workers=1, progress=False)

@@ -151,8 +151,8 @@ def shade_pixels_mip(texture, fragments, idx, image, options, *, nearest: bool, 
     for flat pixel indices ``idx``, the level of detail computed from the fragments' uv Jacobian
     in place. The same lambda and lookups as `sample_mip` (equal to rounding, tested) with no per-pixel
     Jacobian, uv or colour arrays in between. Returns False, doing nothing, where it does not
-    apply (a texture with more channels than the image, isotropic rules only)."""
-    if texture.channels > image.shape[2] or fragments.duv is None:
+    apply (a texture with more channels than the image, quad derivatives)."""
+    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
         return False
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1

@@ -27,12 +27,13 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample", "probe_setup", "probe_offset"]
+__all__ = ["sample", "probe_setup", "probe_offset", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
@@ -155,3 +156,10 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
         two = (lam > 0) & (lam < q) & (lam != np.floor(lam))
         diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * np.where(two, 8, 4))
     return out
+
+
+DESCRIPTOR = FilterDescriptor(
+    "aniso", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=8.0, diagnostics=("lod", "anisotropy", "probes", "texels"),
+    compile_cost=7.5, citation="EXT_texture_filter_anisotropic; Vulkan 1.3, section 16.5.6",
+    summary="GPU-style: N = min(ceil(Pmax/Pmin), max_aniso) trilinear probes along the major axis",
+    maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")))

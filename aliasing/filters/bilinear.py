@@ -24,9 +24,10 @@ import numpy as np
 from numba import njit
 
 from aliasing.filters._common import texel
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["sample", "lookup", "bilinear_setup", "bilinear_combine"]
+__all__ = ["sample", "lookup", "bilinear_setup", "bilinear_combine", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
@@ -60,11 +61,13 @@ def lookup(tex, u, v, mode, border, out):
         out[ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
 
 
-def shade_pixels(texture, uv_image, idx, image):
-    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`) for this filter."""
+def shade_pixels(texture, fragments, idx, image, options=None, diagnostics=None) -> bool:
+    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`): lookups straight from
+    the fragments' uv buffer into the frame."""
     from aliasing.filters import _fused
 
-    _fused.shade_pixels(_fused.BILINEAR, texture, uv_image, idx, image)
+    _fused.shade_pixels(_fused.BILINEAR, texture, fragments.uv, idx, image)
+    return True
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -81,3 +84,9 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     from aliasing.filters import _fused
 
     return _fused.sample(_fused.BILINEAR, texture, uv, jacobian)
+
+
+DESCRIPTOR = FilterDescriptor(
+    "bilinear", sample, reads=frozenset(), storage="1", cost=1.0, texels=4.0, shade=shade_pixels, compile_group="footprint-free",
+    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (LINEAR); the notes' bilinear formula",
+    summary="GL LINEAR: the notes' bilinear formula")

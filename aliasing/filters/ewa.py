@@ -31,12 +31,13 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs, texel
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.texture.wrap import wrap_index
 
-__all__ = ["sample", "weights", "ALPHA"]
+__all__ = ["sample", "weights", "ALPHA", "DESCRIPTOR"]
 
 ALPHA = 2.0
 MAX_EXTENT = 2048.0
@@ -248,3 +249,9 @@ def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
         out.append({"level": lev, "size": (w, h), "ellipse": (ss, tt, A, B, C), "s": si[inside], "t": ti[inside],
                     "weight": share * wgt / wgt.sum()})
     return out
+
+
+DESCRIPTOR = FilterDescriptor(
+    "ewa", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=20.0, diagnostics=("lod", "anisotropy", "texels"),
+    compile_cost=11.0, citation="Heckbert 1989, section 3.5.8; pbrt-v4 MIPMap::EWA",
+    summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4")

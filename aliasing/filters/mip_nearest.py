@@ -17,8 +17,9 @@ from __future__ import annotations
 import numpy as np
 
 from aliasing.filters._mip import sample_mip, shade_pixels_mip
+from aliasing.filters.descriptor import FilterDescriptor
 
-__all__ = ["sample", "shade_pixels"]
+__all__ = ["sample", "shade_pixels", "DESCRIPTOR"]
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -30,3 +31,9 @@ def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> b
     """The renderer's fused pass (`aliasing.filters._mip.shade_pixels_mip`) for this filter;
     False where it does not apply."""
     return shade_pixels_mip(texture, fragments, idx, image, options, nearest=True, diagnostics=diagnostics)
+
+
+DESCRIPTOR = FilterDescriptor(
+    "mip_nearest", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=1.5, diagnostics=("lod", "texels"),
+    shade=shade_pixels, compile_group="mip", compile_cost=12.0, citation="OpenGL 4.6 core, section 8.14.3, equation 8.15", summary="GL LINEAR_MIPMAP_NEAREST: nearest MIP level, bilinear in it",
+    maps=(()))

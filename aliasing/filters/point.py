@@ -18,9 +18,10 @@ import numpy as np
 from numba import njit
 
 from aliasing.filters._common import texel
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.texture.wrap import wrap_index
 
-__all__ = ["sample", "lookup"]
+__all__ = ["sample", "lookup", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
@@ -33,11 +34,13 @@ def lookup(tex, u, v, mode, border, out):
         out[ch] = texel(tex, i, j, ch, border)
 
 
-def shade_pixels(texture, uv_image, idx, image):
-    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`) for this filter."""
+def shade_pixels(texture, fragments, idx, image, options=None, diagnostics=None) -> bool:
+    """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`): lookups straight from
+    the fragments' uv buffer into the frame."""
     from aliasing.filters import _fused
 
-    _fused.shade_pixels(_fused.POINT, texture, uv_image, idx, image)
+    _fused.shade_pixels(_fused.POINT, texture, fragments.uv, idx, image)
+    return True
 
 
 def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
@@ -52,3 +55,8 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     from aliasing.filters import _fused
 
     return _fused.sample(_fused.POINT, texture, uv, jacobian)
+
+
+DESCRIPTOR = FilterDescriptor(
+    "point", sample, reads=frozenset(), storage="1", cost=0.3, texels=1.0, shade=shade_pixels, compile_group="footprint-free",
+    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (NEAREST)", summary="GL NEAREST: the texel containing (u, v)")

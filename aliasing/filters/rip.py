@@ -30,12 +30,13 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.parallel import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample", "rip_lods"]
+__all__ = ["sample", "rip_lods", "DESCRIPTOR"]
 
 
 @njit(cache=True, parallel=True)
@@ -103,3 +104,10 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
         fv = (lam[:, 1] > 0) & (lam[:, 1] < qv) & (lam[:, 1] != np.floor(lam[:, 1]))
         diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * (1 + fu) * (1 + fv))
     return out
+
+
+DESCRIPTOR = FilterDescriptor(
+    "rip", sample, reads=frozenset({"footprint", "rip"}), storage="4", cost=4.0, diagnostics=("lod_u", "lod_v", "texels"),
+    compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
+    summary="RIP map: per-axis levels from the footprint's bounding box, four levels blended",
+    maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")))

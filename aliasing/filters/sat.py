@@ -29,11 +29,12 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.parallel import CHUNK, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 
-__all__ = ["sample", "table_for"]
+__all__ = ["sample", "table_for", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
@@ -154,10 +155,7 @@ def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
 
 def table_for(texture) -> SummedAreaTable:
     """The texture's summed-area table, built once and kept with the texture."""
-    key = ("sat", texture.wrap)
-    if key not in texture._pyramids:
-        texture._pyramids[key] = SummedAreaTable(texture)
-    return texture._pyramids[key]
+    return texture.sat()
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -175,3 +173,8 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     if diagnostics is not None:
         diagnostics.update(texels=texels)
     return out
+
+
+DESCRIPTOR = FilterDescriptor(
+    "sat", sample, reads=frozenset({"footprint", "sat"}), storage="~2 (float64 table)", cost=3.0, diagnostics=("texels",),
+    compile_cost=9.0, citation="Crow 1984", summary="Crow's summed-area table: exact box average over the footprint's bounding rectangle")

@@ -19,8 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from aliasing.filters._mip import sample_mip, shade_pixels_mip
+from aliasing.filters.descriptor import FilterDescriptor
 
-__all__ = ["sample", "shade_pixels"]
+__all__ = ["sample", "shade_pixels", "DESCRIPTOR"]
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -41,3 +42,9 @@ def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> b
     """The renderer's fused pass (`aliasing.filters._mip.shade_pixels_mip`) for this filter;
     False where it does not apply."""
     return shade_pixels_mip(texture, fragments, idx, image, options, nearest=False, diagnostics=diagnostics)
+
+
+DESCRIPTOR = FilterDescriptor(
+    "trilinear", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=2.0, diagnostics=("lod", "texels"),
+    shade=shade_pixels, compile_group="mip", compile_cost=12.0, citation="Williams 1983; OpenGL 4.6 core, section 8.14.3", summary="GL LINEAR_MIPMAP_LINEAR: two levels blended",
+    maps=((("lod", "trilinear LOD λ", "viridis"),)))

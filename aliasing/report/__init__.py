@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from aliasing.errors import AliasingError
+from aliasing.filters import DEFAULT_MIP, descriptors, get_descriptor
 
 __all__ = ["write_report", "ReportError"]
 
@@ -69,15 +70,17 @@ def _scenario_frames(study, scenario, names):
     ref = reference_image(frags, [mesh], cam, [tex], (0.18, 0.18, 0.18))
     frames = {n: shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam) for n in names}
     maps = {}
-    for n, key, title, cmap in (("trilinear", "lod", "trilinear LOD λ", "viridis"), ("rip", "lod_u", "RIP λ_u", "viridis"),
-                                ("rip", "lod_v", "RIP λ_v", "viridis"), ("aniso", "anisotropy", "anisotropy P_max/P_min (log2)", "cividis"),
-                                ("aniso", "probes", "aniso probes N", "cividis")):
-        d = {}
-        shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam, diagnostics=d)
-        img = np.full(frags.shape, np.nan)
-        v = np.asarray(d[key], float)
-        img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if key == "anisotropy" else v
-        maps[title] = (img, cmap)
+    # every per-pixel map a filter's descriptor declares, for the filters this study ran
+    for n, d in descriptors().items():
+        if not d.maps or n not in names:
+            continue
+        diag = {}
+        shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam, diagnostics=diag)
+        for key, title, cmap in d.maps:
+            img = np.full(frags.shape, np.nan)
+            v = np.asarray(diag[key], float)
+            img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
+            maps[title] = (img, cmap)
     # perspective against affine interpolation, coarse and refined meshes
     persp = {}
     for label, interp, sub in (("perspective, 2 triangles", "perspective", 1), ("affine, 2 triangles", "affine", 1),
@@ -85,7 +88,7 @@ def _scenario_frames(study, scenario, names):
         # a plane wholly in front of the eye (depth 1.3 to 10.7: ratio 8), so no near-plane cut
         m2 = checker_plane(cam, size=10.0, repeats=5.0, distance=6.0, obliquity=70.0, rotation=0.0, subdivisions=sub)
         f2 = rasterize([m2], cam, interp)
-        persp[label] = shade(f2, [tex], "trilinear", FilterOptions(), (0.18, 0.18, 0.18), meshes=[m2], camera=cam)
+        persp[label] = shade(f2, [tex], DEFAULT_MIP, FilterOptions(), (0.18, 0.18, 0.18), meshes=[m2], camera=cam)
     # linear-light against encoded-space MIP averaging, on an sRGB black/white checker
     srgb = checkerboard(int(scenario["texture_size"]), int(scenario["checks"]), encoding="srgb")
     abl = {}
@@ -93,7 +96,7 @@ def _scenario_frames(study, scenario, names):
     rows = np.nonzero(frags.mask.any(axis=1))[0]
     far[rows[min(len(rows) - 1, 12)]:] = False
     for label, lin in (("averaged in linear light", True), ("averaged in sRGB-encoded values", False)):
-        img = shade(frags, [srgb], "trilinear", FilterOptions(linear_light=lin), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam)
+        img = shade(frags, [srgb], DEFAULT_MIP, FilterOptions(linear_light=lin), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam)
         abl[f"{label}\nfar rows: {img[far][:, 0].mean():.3f} linear"] = img
     return frames, ref, frags.mask, maps, persp, abl
 
@@ -126,10 +129,10 @@ def write_report(results_dir, out_html) -> Path:
     out.parent.mkdir(parents=True, exist_ok=True)
     figdir = out.parent / f"{out.stem}_figures"
     figdir.mkdir(exist_ok=True)
-    names = [n for n in F._filters(df) if n != "reference"]
+    names = [n for n in F.filters_in(df) if n != "reference"]
     methods = dict(zip(df["filter"], df["method"]))
     scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
-    cand = F._first(df[(df["method"] != "reference")], [])
+    cand = F.first_slice(df[(df["method"] != "reference")], [])
     worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
     scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
     # the 3D footprint views render in a child process (see render_report_views), meanwhile the figures
@@ -149,7 +152,7 @@ def write_report(results_dir, out_html) -> Path:
     add("accuracy_vs_time", F.accuracy_vs_time(df), "RMS error against shading time; the dashed line joins the filters on the Pareto front of the means.")
     add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
 
-    frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99))
+    frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=F.method_rank))
     rows = np.nonzero(mask.any(axis=1))[0]
     r0 = int(rows[0]) if len(rows) else 0
     crop = ((r0, min(256, r0 + 96)), (80, 176))
@@ -185,8 +188,8 @@ def write_report(results_dir, out_html) -> Path:
     from aliasing import metrics as metrics_mod
 
     filter_notes = []
-    for n in sorted({methods[x] for x in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99):
-        mod = importlib.import_module(f"aliasing.filters.{n}")
+    for n in sorted({methods[x] for x in names}, key=F.method_rank):
+        mod = importlib.import_module(get_descriptor(n).module)
         filter_notes.append({"name": n, **_doc_parts(mod)})
     ref_mod = importlib.import_module("aliasing.reference")
     env = {k[4:]: v for k, v in df.iloc[0].items() if k.startswith("env_")} if len(df) else {}

@@ -23,7 +23,15 @@ __all__ = ["style", "colour_of", "save", "error_vs_distance", "heatmaps", "alias
 #: Okabe & Ito (2008) colour-blind-safe palette, then grey for the reference.
 PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000"]
 MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*", "h", "<", ">"]
-ORDER = ["point", "bilinear", "mip_nearest", "trilinear", "rip", "aniso", "ewa", "sat", "reference"]
+
+
+def method_rank(name: str) -> int:
+    """Where a method sorts in tables and legends: the registry's order of filters (built-in
+    ones in their documented order, then plug-ins), the reference last."""
+    from aliasing.render import method_names
+
+    order = method_names()
+    return order.index(name) if name in order else len(order)
 
 
 def style():
@@ -34,9 +42,11 @@ def style():
     })
 
 
-def _filters(df):
+def filters_in(df):
+    """The table's filter labels in `method_rank` order (of their methods)."""
     names = list(dict.fromkeys(df["filter"]))
-    return sorted(names, key=lambda n: (ORDER.index(n) if n in ORDER else len(ORDER), n))
+    methods = dict(zip(df["filter"], df["method"])) if "method" in df.columns else {}
+    return sorted(names, key=lambda n: (method_rank(methods.get(n, n)), n))
 
 
 def colour_of(name, names):
@@ -61,7 +71,7 @@ def save(fig, stem) -> bytes:
     return png
 
 
-def _first(df, cols):
+def first_slice(df, cols):
     """The rows at the first value of each of ``cols`` (perspective interpolation, the smallest
     number otherwise): the slice the figures show."""
     sel = np.ones(len(df), bool)
@@ -74,8 +84,8 @@ def _first(df, cols):
 
 
 def error_vs_distance(df, metric="aliasing_error"):
-    names = _filters(df)
-    base = _first(df, ["rotation", "texture_size", "checks", "resolution"])
+    names = filters_in(df)
+    base = first_slice(df, ["rotation", "texture_size", "checks", "resolution"])
     obl = sorted(base["obliquity"].unique())
     fig, axes = plt.subplots(1, len(obl), figsize=(3.2 * len(obl), 3.0), sharey=True, squeeze=False)
     for ax, o in zip(axes[0], obl):
@@ -95,8 +105,8 @@ def error_vs_distance(df, metric="aliasing_error"):
 
 
 def heatmaps(df, metric, cmap, centred=False):
-    names = [n for n in _filters(df) if n != "reference"]
-    base = _first(df, ["rotation", "texture_size", "checks", "resolution"])
+    names = [n for n in filters_in(df) if n != "reference"]
+    base = first_slice(df, ["rotation", "texture_size", "checks", "resolution"])
     dist = sorted(base["distance"].unique())
     obl = sorted(base["obliquity"].unique())
     vals = base[metric].to_numpy(float)
@@ -131,7 +141,7 @@ def heatmaps(df, metric, cmap, centred=False):
 
 
 def aliasing_vs_blur(df):
-    names = [n for n in _filters(df) if n != "reference"]
+    names = [n for n in filters_in(df) if n != "reference"]
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     for n in names:
         g = df[df["filter"] == n]
@@ -145,7 +155,7 @@ def aliasing_vs_blur(df):
 
 
 def accuracy_vs_time(df, error="rmse", time="time_shade_s"):
-    names = [n for n in _filters(df) if n != "reference"]
+    names = [n for n in filters_in(df) if n != "reference"]
     fig, ax = plt.subplots(figsize=(5.5, 4.0))
     means = df[df["filter"].isin(names)].groupby("filter")[[error, time]].mean()
     for n in names:
@@ -165,7 +175,7 @@ def accuracy_vs_time(df, error="rmse", time="time_shade_s"):
 
 
 def storage_bars(df):
-    names = [n for n in _filters(df) if n != "reference"]
+    names = [n for n in filters_in(df) if n != "reference"]
     ratios = df.groupby("filter")["storage_ratio"].mean().reindex(names)
     fig, ax = plt.subplots(figsize=(6.0, 3.2))
     ax.bar(range(len(names)), ratios.to_numpy(), color=[colour_of(n, names) for n in names])

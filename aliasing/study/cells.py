@@ -19,7 +19,7 @@ from aliasing.raster import rasterize
 from aliasing.reference import reference_image
 from aliasing.render import shade
 from aliasing.texture import checkerboard
-from aliasing.filters.sat import table_for
+from aliasing.filters import get_descriptor
 
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
@@ -55,13 +55,9 @@ def _camera(scene, res, shift=(0.0, 0.0), distance=1.0):
 
 
 def _storage(fname, tex, options) -> int:
-    if fname in ("point", "bilinear", "reference"):
+    if fname == "reference":
         return tex.nbytes
-    if fname == "rip":
-        return tex.rip(options.linear_light).nbytes()
-    if fname == "sat":
-        return table_for(tex).nbytes
-    return tex.mip(options.linear_light).nbytes()
+    return get_descriptor(fname).storage_bytes(tex, options)
 
 
 def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
@@ -90,7 +86,11 @@ def scenario_fragments(study, scenario: dict, *, full: bool = False):
     from aliasing.plan import Plan, make_plan
 
     scene = scenario_scene(study, scenario)
-    plan = Plan.full() if full else make_plan(scene, filter_name="trilinear", metrics=study.metrics, temporal_frames=study.flicker_frames)
+    # one rasterization serves every method of the scenario: the union of their plans, with the
+    # Jacobian on (the under-sampled and resolvable masks of the metrics read it)
+    plans = [make_plan(scene, filter_name=f.name, diagnostics=True, metrics=study.metrics, temporal_frames=study.flicker_frames)
+             for f in study.filters] or [make_plan(scene, filter_name="reference", diagnostics=True, metrics=study.metrics)]
+    plan = Plan.full() if full else Plan.union(plans)
     frags = rasterize([scene.objects[0].mesh], scene.camera, **_raster_kw(plan, scenario))
     return scene, frags, plan
 
@@ -213,7 +213,8 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         lod = diag.get("lod", diag.get("lod_u"))
         row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
         tx = diag.get("texels")
-        row["texels_per_pixel"] = float(np.mean(tx)) if tx is not None and len(tx) else (1.0 if fspec.name == "point" else 4.0 if fspec.name == "bilinear" else float("nan"))
+        fixed = None if fspec.name == "reference" else get_descriptor(fspec.name).texels
+        row["texels_per_pixel"] = float(np.mean(tx)) if tx is not None and len(tx) else (fixed if fixed is not None else float("nan"))
         row["storage_bytes"] = _storage(fspec.name, tex, fspec.options)
         row["storage_ratio"] = row["storage_bytes"] / tex.nbytes
         row["time_raster_s"] = t_raster

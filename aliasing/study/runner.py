@@ -188,7 +188,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
         bar.close()
         if tasks:
             # what this run compiled: the compile step's functions, and any the workers still had
-            # to compile (a gap in aliasing.study.warmup.UNITS); benchmarks/bench_first_run.py reads it
+            # to compile (a gap in warmup.units_for); benchmarks/bench_first_run.py reads it
             write_atomic(out / "compile.json", json.dumps(compiled, indent=1))
         table = _table(out, all_keys)
         return table

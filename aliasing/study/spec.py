@@ -43,7 +43,7 @@ import numpy as np
 
 from aliasing.errors import AliasingError, suggest
 from aliasing.filters import FilterOptions
-from aliasing.render import METHODS
+from aliasing.render import method_names
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES"]
 
@@ -146,7 +146,8 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
             _fail(source, f"axes.{key}", f"is not a known axis{suggest(key, AXES)}; valid: {', '.join(AXES)}")
     axes = {n: _axis(source, n, axes_in.get(n, _AXIS_DEFAULTS[n])) for n in AXES}
     filters = []
-    raw = data.get("filters", [{"name": m} for m in METHODS if m != "reference"])
+    methods = method_names()
+    raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])
     if not isinstance(raw, list) or not raw:
         _fail(source, "filters", "must be a non-empty list of [[filters]] tables")
     for k, f in enumerate(raw):
@@ -158,8 +159,8 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         for key in f:
             if key not in ("name", "options", "label"):
                 _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
-        if f["name"] not in METHODS:
-            _fail(source, f"{where}.name", f"must be one of {', '.join(METHODS)}, got {f['name']!r}{suggest(f['name'], METHODS)}")
+        if f["name"] not in methods:
+            _fail(source, f"{where}.name", f"must be one of {', '.join(methods)}, got {f['name']!r}{suggest(f['name'], methods)}")
         try:
             opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
         except AliasingError as e:

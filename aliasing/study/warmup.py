@@ -7,7 +7,8 @@ process, so a run goes in three steps:
 1. the parent compiles what every method shares (rasterizer, pyramid build), on a miniature of
    the study's first scenario (8 x 8 pixels, every other parameter the same, so the kernels see
    the same argument types as the cells);
-2. the methods' own kernels are compiled in groups that share nothing (`UNITS`), spread over the
+2. the methods' own kernels are compiled in groups that share nothing (`units_for`: the filters'
+   descriptors say which share kernels), spread over the
    worker processes so that two cores compile at once, each kernel in exactly one process;
 3. every worker runs the whole miniature once before its first cell (`ensure_warm`), which loads
    the compiled code from the cache; anything still compiled there is recorded, so a gap in the
@@ -21,14 +22,10 @@ from __future__ import annotations
 import dataclasses
 import time
 
-__all__ = ["CompileLog", "compile_log", "miniature", "prepare", "compile_unit", "ensure_warm", "units_for", "UNITS"]
+__all__ = ["CompileLog", "compile_log", "miniature", "prepare", "compile_unit", "ensure_warm", "units_for"]
 
-#: Methods whose kernels overlap are compiled together: one group, one process.
-UNITS = (("reference",), ("point", "bilinear"), ("mip_nearest", "trilinear"), ("rip",), ("aniso",), ("ewa",), ("sat",))
-
-#: Relative compile cost of each group (seconds measured on the 2-core machine, cold cache), to
-#: balance the groups over processes: the largest first.
-_UNIT_COST = {"reference": 17.0, "point": 3.0, "mip_nearest": 12.0, "rip": 5.0, "aniso": 7.5, "ewa": 11.0, "sat": 9.0}
+#: The reference's compile cost in seconds (filters carry theirs in their descriptors).
+_REFERENCE_COST = 17.0
 
 
 class CompileLog:
@@ -81,19 +78,17 @@ def miniature(study):
 
 
 def units_for(study) -> list[tuple]:
-    """The study's methods in compile groups (`UNITS`), costliest first; methods in no group
-    (a user's plug-in filter) form one more group."""
-    names = [f.name for f in study.filters] + ["reference"]
-    groups, seen = [], set()
-    for unit in UNITS:
-        mine = tuple(n for n in unit if n in names)
-        if mine:
-            groups.append(mine)
-            seen.update(mine)
-    rest = tuple(n for n in dict.fromkeys(names) if n not in seen)
-    if rest:
-        groups.append(rest)
-    return sorted(groups, key=lambda g: -_UNIT_COST.get(g[0], 5.0))
+    """The study's methods in compile groups (filters sharing a descriptor's ``compile_group``
+    share kernels; the reference is its own), costliest first, to spread over processes."""
+    from aliasing.filters import get_descriptor
+
+    groups, cost = {}, {}
+    for name in dict.fromkeys([f.name for f in study.filters if f.name != "reference"]):
+        d = get_descriptor(name)
+        groups.setdefault(d.compile_group, []).append(name)
+        cost[d.compile_group] = max(cost.get(d.compile_group, 0.0), d.compile_cost)
+    out = [(tuple(g), cost[k]) for k, g in groups.items()] + [(("reference",), _REFERENCE_COST)]
+    return [g for g, _ in sorted(out, key=lambda gc: -gc[1])]
 
 
 def _mini_fragments(study):

@@ -135,6 +135,26 @@ class Texture:
             self._pyramids[key] = RipPyramid(self, linear_light)
         return self._pyramids[key]
 
+    def sat(self):
+        """This texture's `SummedAreaTable` (built once, kept with the texture)."""
+        from aliasing.texture.sat import SummedAreaTable
+
+        key = ("sat", self.wrap)
+        if key not in self._pyramids:
+            self._pyramids[key] = SummedAreaTable(self)
+        return self._pyramids[key]
+
+    def built(self) -> dict:
+        """What has been built for this texture so far: ``{"mip_levels", "rip_levels",
+        "sat_tables"}`` counts (the renderer's stage counters)."""
+        out = {"mip_levels": 0, "rip_levels": 0, "sat_tables": 0}
+        for key, p in self._pyramids.items():
+            if key[0] == "sat":
+                out["sat_tables"] += 1
+            else:
+                out[f"{key[0]}_levels"] += len(p.built_keys())
+        return out
+
     def with_wrap(self, wrap: str) -> "Texture":
         """The same texels with another wrap mode."""
         return Texture(self.data, self.encoding, wrap, self.border, self.analytic)
