@@ -21,28 +21,15 @@ import numpy as np
 from numba import njit
 
 from aliasing.errors import CameraError
+from aliasing.limits import MAX_COORD, MAX_FAR_NEAR, MAX_RESOLUTION, MIN_LENGTH, available_memory
 
 __all__ = ["Camera", "PROJECTIONS", "depth_from_z", "check_frame_memory"]
 
 PROJECTIONS = ("perspective", "orthographic")
 
-#: Largest image side accepted; beyond this a frame's buffers would not fit in memory anyway.
-MAX_RESOLUTION = 16384
 #: Bytes per pixel of a frame's buffers at most (depth, ids, uv, Jacobian, barycentrics, camera z,
 #: the image and the gather/scatter copies): what `check_frame_memory` budgets for.
 BYTES_PER_PIXEL = 160
-
-
-def available_memory() -> int:
-    """Bytes of physical memory available now (Linux /proc/meminfo, else sysconf)."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return int(line.split()[1]) * 1024
-    except OSError:
-        pass
-    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
 
 
 def check_frame_memory(width: int, height: int, what: str = "camera.resolution") -> None:
@@ -126,10 +113,15 @@ class Camera:
         up = _vec3("up", self.up)
         for name in ("width", "height"):
             v = getattr(self, name)
+            field_name = f"camera.{name}"
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
-                raise CameraError(f"camera.{name} must be a whole number of pixels, got {v!r}")
+                raise CameraError(f"{field_name} must be a whole number of pixels, got {v!r}")
             if not 1 <= v <= MAX_RESOLUTION:
-                raise CameraError(f"camera.{name} must be in [1, {MAX_RESOLUTION}] pixels, got {v}")
+                raise CameraError(f"{field_name} must be in [1, {MAX_RESOLUTION}] pixels, got {v}")
+        for name, vec in (("position", pos), ("target", tgt)):
+            if np.max(np.abs(vec)) > MAX_COORD:
+                raise CameraError(f"camera.{name} must be within +-{MAX_COORD:g} world units per coordinate, got {tuple(vec)}; "
+                                  f"scale the scene down")
         if self.projection not in PROJECTIONS:
             raise CameraError(
                 f"camera.projection must be one of {', '.join(PROJECTIONS)}, got {self.projection!r}"
@@ -144,12 +136,20 @@ class Camera:
             raise CameraError(f"camera.near must be > 0 (the near plane is in front of the eye), got {self.near}")
         if self.far <= self.near:
             raise CameraError(f"camera.far must be greater than camera.near ({self.near}), got {self.far}")
+        if self.near < MIN_LENGTH or self.far > MAX_COORD * 1e3:
+            raise CameraError(f"camera.near must be >= {MIN_LENGTH:g} and camera.far <= {MAX_COORD * 1e3:g}, got near {self.near}, "
+                              f"far {self.far}")
+        if self.far / self.near > MAX_FAR_NEAR:
+            raise CameraError(f"camera.far / camera.near must be at most {MAX_FAR_NEAR:g} (depth precision), got {self.far / self.near:.3g}; "
+                              f"raise near or lower far")
         if self.ortho_height <= 0:
             raise CameraError(f"camera.ortho_height must be > 0 world units, got {self.ortho_height}")
         forward = tgt - pos
         norm = np.linalg.norm(forward)
-        if norm == 0:
-            raise CameraError("camera.target must differ from camera.position (no view direction)")
+        if not norm > MIN_LENGTH * max(1.0, float(np.max(np.abs(pos)))) or np.linalg.norm(up) == 0:
+            if np.linalg.norm(up) == 0:
+                raise CameraError("camera.up must not be [0, 0, 0]; give a direction such as [0, 1, 0]")
+            raise CameraError("camera.target must differ from camera.position (no view direction); move the target away from the eye")
         forward = forward / norm
         right = np.cross(forward, up)
         rn = np.linalg.norm(right)

@@ -15,6 +15,11 @@ __all__ = [
     "FilterError",
     "GeometryError",
     "CameraError",
+    "StudyError",
+    "ResultsError",
+    "ReportError",
+    "OutputError",
+    "ViewError",
     "suggest",
 ]
 
@@ -43,6 +48,27 @@ class FilterError(AliasingError, ValueError):
     """An unknown filter or filter option, or filter inputs of the wrong shape."""
 
 
+class StudyError(AliasingError, ValueError):
+    """A study file is malformed, or a study is too large to start without ``--yes``."""
+
+
+class ResultsError(AliasingError, OSError):
+    """The results directory cannot be used (read-only, locked by another study, corrupt)."""
+
+
+class ReportError(AliasingError, ValueError):
+    """A report cannot be written (no results, bad output path)."""
+
+
+class ViewError(AliasingError, ValueError):
+    """A view cannot be made as asked (pixel outside the image or not on any object)."""
+
+
+class OutputError(AliasingError, OSError):
+    """An output file cannot be written where it was asked for (missing or read-only folder, a
+    folder in the file's place, a file in a folder's place)."""
+
+
 def suggest(name: str, valid) -> str:
     """Return ``" (did you mean 'x'?)"`` for the closest valid name, or ``""``.
 
@@ -51,5 +77,8 @@ def suggest(name: str, valid) -> str:
     >>> suggest("bilinaer", ["point", "bilinear"])
     " (did you mean 'bilinear'?)"
     """
-    close = difflib.get_close_matches(str(name), [str(v) for v in valid], n=1, cutoff=0.6)
+    valid = [str(v) for v in valid]
+    if str(name) in valid:  # a valid name refused for another reason: no "did you mean" itself
+        return ""
+    close = difflib.get_close_matches(str(name), valid, n=1, cutoff=0.6)
     return f" (did you mean '{close[0]}'?)" if close else ""

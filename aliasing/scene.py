@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
+from aliasing import limits
 from aliasing.errors import AliasingError, SceneError, suggest
 from aliasing.filters import FILTERS, FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
@@ -120,7 +121,7 @@ class _Ctx:
             self.fail(name, f"must be {'<' if hi_open else '<='} {hi}, got {v}")
         return int(v) if integer else float(v)
 
-    def vector(self, table, key, where, n, default=None):
+    def vector(self, table, key, where, n, default=None, bound=limits.MAX_COORD):
         if key not in table:
             if default is None:
                 self.fail(f"{where}.{key}", f"is required ({n} numbers)")
@@ -130,6 +131,8 @@ class _Ctx:
             self.fail(f"{where}.{key}", f"must be a list of {n} numbers, got {v!r}")
         if not all(math.isfinite(x) for x in v):
             self.fail(f"{where}.{key}", f"must hold finite numbers, got {v!r}")
+        if any(abs(x) > bound for x in v):
+            self.fail(f"{where}.{key}", f"must hold numbers within +-{bound:g}, got {v!r}")
         return tuple(float(x) for x in v)
 
     def choice(self, table, key, where, choices, default):
@@ -138,7 +141,7 @@ class _Ctx:
             self.fail(f"{where}.{key}", f"must be one of {', '.join(choices)}, got {v!r}{suggest(v, choices)}")
         return v
 
-    def matrix(self, table, key, where, cols, dtype=float):
+    def matrix(self, table, key, where, cols, dtype=float, bound=limits.MAX_COORD):
         if key not in table:
             self.fail(f"{where}.{key}", f"is required (a list of [{', '.join(['x'] * cols)}] rows)")
         v = table[key]
@@ -150,6 +153,8 @@ class _Ctx:
         a = np.asarray(v, dtype=np.float64).reshape(-1, cols)
         if not np.all(np.isfinite(a)):
             self.fail(f"{where}.{key}", "must hold finite numbers (no nan or inf)")
+        if a.size and np.max(np.abs(a)) > bound:
+            self.fail(f"{where}.{key}", f"must hold numbers within +-{bound:g}, got {np.max(np.abs(a)):g}")
         if dtype is int:
             if not np.all(a == np.round(a)):
                 self.fail(f"{where}.{key}", "must hold whole vertex indices")
@@ -168,8 +173,8 @@ def _camera(ctx: _Ctx, t: dict) -> Camera:
         res = [res, res]
     if not (isinstance(res, list) and len(res) == 2 and all(isinstance(x, int) and not isinstance(x, bool) for x in res)):
         ctx.fail("camera.resolution", f"must be [width, height] in whole pixels, got {res!r}")
-    if not all(1 <= x <= 16384 for x in res):
-        ctx.fail("camera.resolution", f"must be between 1 and 16384 pixels per side, got {res}")
+    if not all(1 <= x <= limits.MAX_RESOLUTION for x in res):
+        ctx.fail("camera.resolution", f"must be between 1 and {limits.MAX_RESOLUTION} pixels per side, got {res}")
     projection = ctx.choice(t, "projection", "camera", PROJECTIONS, "perspective")
     try:
         check_frame_memory(res[0], res[1])
@@ -183,13 +188,15 @@ def _camera(ctx: _Ctx, t: dict) -> Camera:
             fov_y=ctx.number(t, "fov_y", "camera", 60.0, lo=0, hi=180, lo_open=True, hi_open=True),
             width=res[0],
             height=res[1],
-            near=ctx.number(t, "near", "camera", 0.01, lo=0, lo_open=True),
-            far=ctx.number(t, "far", "camera", 1000.0, lo=0, lo_open=True),
+            near=ctx.number(t, "near", "camera", 0.01, lo=0, lo_open=True, hi=limits.MAX_COORD),
+            far=ctx.number(t, "far", "camera", 1000.0, lo=0, lo_open=True, hi=limits.MAX_COORD * 1e3),
             projection=projection,
-            ortho_height=ctx.number(t, "ortho_height", "camera", 2.0, lo=0, lo_open=True),
+            ortho_height=ctx.number(t, "ortho_height", "camera", 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
         )
-    except AliasingError as e:
-        ctx.fail("", str(e))
+    except SceneError:
+        raise
+    except AliasingError as e:  # the file's field names, not the Camera's
+        ctx.fail("", str(e).replace("camera.width", "camera.resolution[0]").replace("camera.height", "camera.resolution[1]"))
 
 
 _TEX_KEYS = {
@@ -218,10 +225,12 @@ def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
     try:
         if kind == "checker":
             size = _int_or_pair(ctx, t, "size", where, 256)
-            if max(np.atleast_1d(size)) > 16384:
-                ctx.fail(f"{where}.size", f"must be at most 16384 texels per side, got {size}")
+            if max(np.atleast_1d(size)) > limits.MAX_CHECKER_SIDE:
+                ctx.fail(f"{where}.size", f"must be at most {limits.MAX_CHECKER_SIDE} texels per side, got {size}")
             checks = _int_or_pair(ctx, t, "checks", where, 8)
-            colors = ctx.matrix(t, "colors", where, 3) if "colors" in t else ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
+            if max(np.atleast_1d(checks)) > limits.MAX_CHECKS:
+                ctx.fail(f"{where}.checks", f"must be at most {limits.MAX_CHECKS} per axis, got {checks}")
+            colors = ctx.matrix(t, "colors", where, 3, bound=limits.MAX_COLOUR) if "colors" in t else ((0.0, 0.0, 0.0), (1.0, 1.0, 1.0))
             if len(colors) != 2:
                 ctx.fail(f"{where}.colors", f"must be two colours [[r, g, b], [r, g, b]], got {len(colors)}")
             encoding = ctx.choice(t, "encoding", where, ENCODINGS, "linear")
@@ -237,7 +246,7 @@ def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
                 enc = ctx.choice(t, "encoding", where, ENCODINGS, None)
             tex = read_texture(path, encoding=enc, wrap=wrap)
         if "border" in t:
-            border = ctx.vector(t, "border", where, tex.channels)
+            border = ctx.vector(t, "border", where, tex.channels, bound=limits.MAX_COLOUR)
             tex = Texture(tex.data, tex.encoding, tex.wrap, border, tex.analytic)
         return tex
     except SceneError:
@@ -268,8 +277,28 @@ def _rotation_matrix(deg) -> np.ndarray:
     return rz @ ry @ rx
 
 
-def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Path = Path(".")) -> SceneObject:
+def _triangles(ctx: _Ctx, where: str, total: list, n: int, count: int, field: str = "subdivisions") -> int:
+    """Refuse, before building it, a mesh of ``count`` triangles that takes the scene past
+    `limits.MAX_TRIANGLES` or the memory available; ``total`` accumulates the scene's triangles.
+    Returns ``n`` (the parameter that sets the count, named ``field``)."""
+    total[0] += count
+    if total[0] > limits.MAX_TRIANGLES:
+        ctx.fail(f"{where}.{field.split(' ')[0]}", f"makes {count:,} triangles (the scene {total[0]:,}), more than the "
+                 f"{limits.MAX_TRIANGLES:,} a scene may hold; lower {field}")
+    msg = limits.check_memory(total[0] * limits.BYTES_PER_TRIANGLE, f"{count:,} triangles", f"lower {field}", 0.5)
+    if msg:
+        ctx.fail(f"{where}.{field.split(' ')[0]}", msg)
+    return n
+
+
+def _quads(ctx: _Ctx, where: str, total: list, n: int, per_quad: int) -> int:
+    """`_triangles` for n x n quads of ``per_quad`` triangles (2 for a plane, 12 for a cube's six faces)."""
+    return _triangles(ctx, where, total, n, per_quad * n * n)
+
+
+def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Path = Path("."), ntri: list | None = None) -> SceneObject:
     where = f"objects[{k}]"
+    ntri = [0] if ntri is None else ntri
     if not isinstance(t, dict):
         ctx.fail(where, f"must be a table, got {type(t).__name__}")
     if "type" not in t:
@@ -277,6 +306,8 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
     kind = ctx.choice(t, "type", where, OBJECT_TYPES, None)
     ctx.keys(t, where, _OBJ_KEYS[kind])
     tex = t.get("texture")
+    if tex is not None and not isinstance(tex, str):
+        ctx.fail(f"{where}.texture", f"must be the name of one texture (a string), got {tex!r}; defined: {', '.join(textures)}")
     if tex is None:
         if len(textures) != 1:
             ctx.fail(f"{where}.texture", f"is required when the scene has several textures: one of {', '.join(textures)}")
@@ -287,34 +318,37 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
         if kind == "checker_plane":
             mesh = checker_plane(
                 camera,
-                size=ctx.number(t, "size", where, 1.0, lo=0, lo_open=True),
-                repeats=ctx.number(t, "repeats", where, 1.0, lo=0, lo_open=True),
-                distance=ctx.number(t, "distance", where, 2.0, lo=0, lo_open=True),
+                size=ctx.number(t, "size", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                repeats=ctx.number(t, "repeats", where, 1.0, lo=0, lo_open=True, hi=limits.MAX_REPEATS),
+                distance=ctx.number(t, "distance", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
                 obliquity=ctx.number(t, "obliquity", where, 0.0, lo=0, hi=90),
-                rotation=ctx.number(t, "rotation", where, 0.0),
-                subdivisions=ctx.number(t, "subdivisions", where, 1, lo=1, hi=2048, integer=True),
+                rotation=ctx.number(t, "rotation", where, 0.0, lo=-limits.MAX_COORD, hi=limits.MAX_COORD),
+                subdivisions=_quads(ctx, where, ntri, ctx.number(t, "subdivisions", where, 1, lo=1, hi=limits.MAX_SUBDIVISIONS, integer=True), 2),
             )
         else:
             if kind in ("grid", "plane"):
                 mesh = grid(
-                    ctx.number(t, "subdivisions", where, 1, lo=1, hi=2048, integer=True) if kind == "grid" else 1,
-                    ctx.number(t, "width", where, 1.0, lo=0, lo_open=True),
-                    ctx.number(t, "height", where, 1.0, lo=0, lo_open=True),
-                    ctx.vector(t, "uv0", where, 2, (0.0, 0.0)),
-                    ctx.vector(t, "uv1", where, 2, (1.0, 1.0)),
+                    _quads(ctx, where, ntri, ctx.number(t, "subdivisions", where, 1, lo=1, hi=limits.MAX_SUBDIVISIONS, integer=True)
+                           if kind == "grid" else 1, 2),
+                    ctx.number(t, "width", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                    ctx.number(t, "height", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                    ctx.vector(t, "uv0", where, 2, (0.0, 0.0), bound=limits.MAX_UV),
+                    ctx.vector(t, "uv1", where, 2, (1.0, 1.0), bound=limits.MAX_UV),
                 )
             elif kind == "cylinder":
-                mesh = mappings.cylinder(ctx.number(t, "n_around", where, 64, lo=3, hi=4096, integer=True),
-                                         ctx.number(t, "n_height", where, 8, lo=1, hi=4096, integer=True),
-                                         ctx.number(t, "radius", where, 1.0, lo=0, lo_open=True),
-                                         ctx.number(t, "height", where, 2.0, lo=0, lo_open=True))
+                na = ctx.number(t, "n_around", where, 64, lo=3, hi=limits.MAX_SEGMENTS, integer=True)
+                nh = ctx.number(t, "n_height", where, 8, lo=1, hi=limits.MAX_SEGMENTS, integer=True)
+                _triangles(ctx, where, ntri, na, 2 * na * nh, "n_around x n_height")
+                mesh = mappings.cylinder(na, nh, ctx.number(t, "radius", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                                         ctx.number(t, "height", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD))
             elif kind == "sphere":
-                mesh = mappings.sphere(ctx.number(t, "n_lon", where, 64, lo=3, hi=4096, integer=True),
-                                       ctx.number(t, "n_lat", where, 32, lo=2, hi=4096, integer=True),
-                                       ctx.number(t, "radius", where, 1.0, lo=0, lo_open=True))
+                nlon = ctx.number(t, "n_lon", where, 64, lo=3, hi=limits.MAX_SEGMENTS, integer=True)
+                nlat = ctx.number(t, "n_lat", where, 32, lo=2, hi=limits.MAX_SEGMENTS, integer=True)
+                _triangles(ctx, where, ntri, nlon, 2 * nlon * nlat, "n_lon x n_lat")
+                mesh = mappings.sphere(nlon, nlat, ctx.number(t, "radius", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD))
             elif kind == "cube":
-                mesh = mappings.cube(ctx.number(t, "subdivisions", where, 8, lo=1, hi=4096, integer=True),
-                                     ctx.number(t, "size", where, 2.0, lo=0, lo_open=True))
+                sub = ctx.number(t, "subdivisions", where, 8, lo=1, hi=limits.MAX_SEGMENTS, integer=True)
+                mesh = mappings.cube(_quads(ctx, where, ntri, sub, 12), ctx.number(t, "size", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD))
             else:
                 if kind == "file":
                     if not isinstance(t.get("path"), str):
@@ -323,16 +357,20 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
                     mesh = mappings.load_mesh(path)
                 else:
                     pos = ctx.matrix(t, "positions", where, 3)
-                    uv = ctx.matrix(t, "uvs", where, 2) if "uvs" in t or "proxy" not in t else np.zeros((len(pos), 2))
+                    uv = ctx.matrix(t, "uvs", where, 2, bound=limits.MAX_UV) if "uvs" in t or "proxy" not in t else np.zeros((len(pos), 2))
                     tris = ctx.matrix(t, "triangles", where, 3, dtype=int)
                     mesh = Mesh(pos, uv, tris)
                 if "proxy" in t:
                     proxy = ctx.choice(t, "proxy", where, mappings.PROXIES, None)
                     method = ctx.choice(t, "method", where, mappings.PROXY_METHODS, "centre")
-                    mesh = mappings.proxy_uv(mesh, proxy, method, radius=ctx.number(t, "proxy_radius", where, 1.0, lo=0, lo_open=True),
-                                             height=ctx.number(t, "proxy_height", where, 2.0, lo=0, lo_open=True))
+                    mesh = mappings.proxy_uv(mesh, proxy, method, radius=ctx.number(t, "proxy_radius", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                                             height=ctx.number(t, "proxy_height", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD))
+            if kind in ("mesh", "file"):
+                _triangles(ctx, where, ntri, 0, len(mesh.triangles), "triangles")
             rot = _rotation_matrix(ctx.vector(t, "rotate", where, 3, (0.0, 0.0, 0.0)))
             mesh = mesh.transformed(rot, ctx.vector(t, "translate", where, 3, (0.0, 0.0, 0.0)))
+        if not np.all(np.isfinite(mesh.uv)) or (len(mesh.uv) and np.max(np.abs(mesh.uv)) > limits.MAX_UV):
+            ctx.fail(where, f"has texture coordinates beyond +-{limits.MAX_UV:g} (repeats, uv0/uv1 or uvs too large); lower them")
     except SceneError:
         raise
     except AliasingError as e:
@@ -351,11 +389,11 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     try:
         options = FilterOptions.from_mapping(opts, where="render.options")
     except AliasingError as e:
-        ctx.fail("render.options", f"is invalid: {e}")
+        ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
     return RenderSettings(
         filter=ctx.choice(t, "filter", "render", tuple(FILTERS) + ("reference",), "bilinear"),
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
-        background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18)),
+        background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18), bound=limits.MAX_COLOUR),
         options=options,
     )
 
@@ -374,20 +412,30 @@ def parse_scene(data: dict, *, source: str = "<scene>", base: Path | str = ".") 
     objs = data.get("objects")
     if not isinstance(objs, list) or not objs:
         ctx.fail("objects", "is required: at least one [[objects]] table (e.g. type = \"checker_plane\")")
-    objects = [_object(ctx, k, t, camera, textures, Path(base)) for k, t in enumerate(objs)]
+    ntri = [0]
+    objects = [_object(ctx, k, t, camera, textures, Path(base), ntri) for k, t in enumerate(objs)]
     render = _render(ctx, data.get("render", {}))
     return Scene(camera, textures, objects, render, source)
+
+
+def read_toml_text(p: Path, what: str, give: str, error) -> str:
+    """The text of a TOML file, or ``error`` saying why not: missing, a folder, unreadable, not UTF-8."""
+    if p.is_dir():
+        raise error(f"{what} file {str(p)!r} is a folder, not a file; give the path of {give}")
+    if not p.is_file():
+        raise error(f"{what} file {str(p)!r} does not exist; give the path of {give}")
+    try:
+        return p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as e:
+        raise error(f"{p}: is not UTF-8 text (byte {e.start} cannot be decoded); save it as UTF-8") from None
+    except OSError as e:
+        raise error(f"cannot read {what} file {str(p)!r} ({e.strerror}); check its permissions") from None
 
 
 def load_scene(path) -> Scene:
     """Read and validate a scene TOML file."""
     p = Path(path)
-    if not p.is_file():
-        raise SceneError(f"scene file {str(p)!r} does not exist; give the path of a .toml scene")
-    try:
-        text = p.read_text(encoding="utf-8")
-    except (OSError, UnicodeDecodeError) as e:
-        raise SceneError(f"cannot read scene file {str(p)!r}: {e}") from None
+    text = read_toml_text(p, "scene", "a .toml scene", SceneError)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:

@@ -18,16 +18,12 @@ from pathlib import Path
 
 import numpy as np
 
-from aliasing.errors import AliasingError
+from aliasing.errors import AliasingError, ReportError
 
 __all__ = ["write_report", "ReportError"]
 
 
 REQUIRED_METRICS = ("aliasing_error", "blur", "rmse")
-
-
-class ReportError(AliasingError, ValueError):
-    """A report cannot be written (no results, bad output path)."""
 
 
 def _doc_parts(module) -> dict:

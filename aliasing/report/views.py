@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from aliasing.atomic import atomic_path
-from aliasing.errors import AliasingError
+from aliasing.errors import AliasingError, ViewError
 from aliasing.filters import FilterOptions, get_filter
 from aliasing.filters.aniso import probe_offset, probe_setup
 from aliasing.filters.ewa import weights as ewa_weights
@@ -44,10 +44,6 @@ COLOUR_BY = ("lod", "anisotropy")
 # Okabe-Ito colours (as the report's figures)
 ORANGE, BLUE, GREEN, PINK, SKY, YELLOW = "#D55E00", "#0072B2", "#009E73", "#CC79A7", "#56B4E9", "#F0E442"
 MAX_GRID_CELLS = 96  # texel-grid cells per side in a texture panel; coarser levels are shown beyond
-
-
-class ViewError(AliasingError, ValueError):
-    """A view cannot be made as asked (pixel outside the image or not on any object)."""
 
 
 def _fragments(scene):

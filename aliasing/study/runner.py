@@ -33,14 +33,10 @@ from aliasing.atomic import atomic_path, write_atomic
 if TYPE_CHECKING:
     import pandas
 
-from aliasing.errors import AliasingError
+from aliasing.errors import AliasingError, ResultsError
 from aliasing.study.cells import cell_key, run_scenario
 
 __all__ = ["run_study", "write_atomic", "load_results", "ResultsError"]
-
-
-class ResultsError(AliasingError, OSError):
-    """The results directory cannot be used (read-only, locked by another study, corrupt)."""
 
 
 def _prepare(out: Path):

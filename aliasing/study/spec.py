@@ -41,7 +41,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aliasing.errors import AliasingError, suggest
+from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.render import METHODS
 
@@ -52,10 +52,6 @@ AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resoluti
 _AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128],
                   "subdivisions": [1], "interpolation": ["perspective"]}
 _INTEGER_AXES = ("texture_size", "checks", "resolution", "subdivisions")
-
-
-class StudyError(AliasingError, ValueError):
-    """A study file is malformed."""
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from aliasing.errors import TextureError
+from aliasing.limits import MAX_CHECKS, MAX_COLOUR
 from aliasing.texture.texture import Texture
 
 __all__ = ["checkerboard", "checker_value", "CheckerSpec"]
@@ -31,8 +32,11 @@ class CheckerSpec:
         c = np.asarray(colors, dtype=np.float64)
         if c.ndim == 1:
             c = c[:, None]
-        if c.shape[0] != 2 or not 1 <= c.shape[1] <= 4 or not np.all(np.isfinite(c)):
-            raise TextureError(f"checker colors must be two colours of 1 to 4 finite channels, got {colors!r}")
+        if max(self.checks) > MAX_CHECKS:
+            raise TextureError(f"checker checks must be at most {MAX_CHECKS} per axis (the reference holds one cell per check), "
+                               f"got {checks!r}")
+        if c.shape[0] != 2 or not 1 <= c.shape[1] <= 4 or not np.all(np.isfinite(c)) or np.max(np.abs(c)) > MAX_COLOUR:
+            raise TextureError(f"checker colors must be two colours of 1 to 4 finite channels within +-{MAX_COLOUR:g}, got {colors!r}")
         self.colors = c
 
     def __call__(self, u, v) -> np.ndarray:

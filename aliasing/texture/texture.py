@@ -7,13 +7,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aliasing.errors import TextureError, suggest
+from aliasing.limits import MAX_COLOUR, MAX_TEXTURE_SIDE
 from aliasing.texture.colour_space import ENCODINGS, decode
 from aliasing.texture.wrap import WRAP_MODES, wrap_code
 
 __all__ = ["Texture", "MAX_TEXTURE_SIDE"]
 
-#: Largest texture side accepted (a 32768^2 RGBA float32 texture is 16 GiB).
-MAX_TEXTURE_SIDE = 32768
 
 
 @dataclass(frozen=True, eq=False)
@@ -63,6 +62,9 @@ class Texture:
             a = a.astype(np.float64) / np.iinfo(a.dtype).max
         if not np.all(np.isfinite(a)):
             raise TextureError("texture data holds NaN or inf texels; every texel must be finite")
+        if np.max(np.abs(a)) > MAX_COLOUR:
+            raise TextureError(f"texture data holds texels beyond +-{MAX_COLOUR:g} (float32 frames and metrics would overflow); "
+                               f"scale the texture down")
         if self.encoding not in ENCODINGS:
             raise TextureError(
                 f"texture encoding must be one of {', '.join(ENCODINGS)}, got {self.encoding!r}{suggest(self.encoding, ENCODINGS)}"
@@ -74,8 +76,8 @@ class Texture:
         border = np.asarray(self.border, dtype=np.float64).ravel()
         if border.size == 1:
             border = np.repeat(border, c)
-        if border.size < c or not np.all(np.isfinite(border)):
-            raise TextureError(f"texture border must be {c} finite numbers (one per channel), got {self.border!r}")
+        if border.size < c or not np.all(np.isfinite(border)) or np.max(np.abs(border)) > MAX_COLOUR:
+            raise TextureError(f"texture border must be {c} finite numbers within +-{MAX_COLOUR:g} (one per channel), got {self.border!r}")
         object.__setattr__(self, "data", a)
         object.__setattr__(self, "border", tuple(float(x) for x in border[:c]))
         lin = decode(a, self.encoding)
