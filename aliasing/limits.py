@@ -55,7 +55,7 @@ MAX_STUDY_SUBDIVISIONS = 1024
 #: A study with more cells than this is refused unless ``--yes`` is given.
 STUDY_CELL_LIMIT = 20_000
 #: Largest ``--samples`` of the reference.
-MAX_REFERENCE_SAMPLES = 256
+MAX_REFERENCE_SAMPLES = 1024
 #: Cell crossings and point samples the reference spends on one pixel at most: past it a
 #: sub-scanline is point sampled with fewer samples (8 x 8 pixels of the worst scene: < 1 s).
 REFERENCE_PIXEL_WORK = 1 << 22

@@ -37,6 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from aliasing.limits import MAX_REFERENCE_SAMPLES, REFERENCE_PIXEL_WORK
 from aliasing.raster.projective import depth_limits, object_offsets, projective_maps
 from aliasing.texture.wrap import wrap_index
 
@@ -50,13 +51,23 @@ MAX_CROSSINGS = 1 << 16
 MAX_ROWS = 512
 #: Most breakpoints in y an exact pixel may have (cell corners inside it plus side crossings).
 MAX_BREAKS = 4096
+#: |u n| beyond this has no fractional digits left in float64 (2^52): a cell index there is
+#: meaningless, and its conversion to an integer undefined.
+_HUGE = 4.0e15
 
 
 @njit(cache=True, inline="always")
 def _cell_colour(cells, u, v, mode, border, acc, weight):
     nv, nu, nc = cells.shape
-    i = wrap_index(np.int64(math.floor(u * nu)), nu, mode)
-    j = wrap_index(np.int64(math.floor(v * nv)), nv, mode)
+    fu = u * nu
+    fv = v * nv
+    # NaN or beyond 2^52 (a point at the horizon): cell 0, never an undefined integer conversion
+    if not abs(fu) < _HUGE:
+        fu = 0.0
+    if not abs(fv) < _HUGE:
+        fv = 0.0
+    i = wrap_index(np.int64(math.floor(fu)), nu, mode)
+    j = wrap_index(np.int64(math.floor(fv)), nv, mode)
     for ch in range(nc):
         acc[ch] += weight * (border[ch] if (i < 0 or j < 0) else cells[j, i, ch])
 
@@ -73,9 +84,10 @@ def _next_line(a_g, b_g, a_w, b_w, idx, n, step, x_cur, x_end):
 
 
 @njit(cache=True)
-def _scanline(m, lim, y, x0, x1, cells, mode, border, acc, scale):
+def _scanline(m, lim, y, x0, x1, cells, mode, border, acc, scale, cap):
     """Integrate the pattern along y over [x0, x1], times ``scale``, into acc; returns
-    (visible length, whether it fell back to point samples)."""
+    (visible length, whether it fell back to point samples). More than ``cap`` cell crossings
+    (or coordinates too large for a cell index) fall back to min(1024, cap) point samples."""
     nv, nu, nc = cells.shape
     a_u, b_u = m[0, 0], m[0, 1] * y + m[0, 2]
     a_v, b_v = m[1, 0], m[1, 1] * y + m[1, 2]
@@ -102,16 +114,17 @@ def _scanline(m, lim, y, x0, x1, cells, mode, border, acc, scale):
     ua, ub = (a_u * xa + b_u) / wa, (a_u * xb + b_u) / wb
     va, vb = (a_v * xa + b_v) / wa, (a_v * xb + b_v) / wb
     # cell boundaries crossed, in order of increasing x
-    iu_a, iu_b = math.floor(ua * nu), math.floor(ub * nu)
-    iv_a, iv_b = math.floor(va * nv), math.floor(vb * nv)
-    n_cross = abs(iu_b - iu_a) + abs(iv_b - iv_a)
-    if n_cross > MAX_CROSSINGS:
-        k = 1024
+    span = abs(ub - ua) * nu + abs(vb - va) * nv
+    huge = not (abs(ua * nu) < _HUGE and abs(ub * nu) < _HUGE and abs(va * nv) < _HUGE and abs(vb * nv) < _HUGE)
+    if huge or not span <= cap:
+        k = min(1024, cap)
         for s in range(k):
             x = xa + (s + 0.5) * (xb - xa) / k
             w = a_w * x + b_w
             _cell_colour(cells, (a_u * x + b_u) / w, (a_v * x + b_v) / w, mode, border, acc, scale * (xb - xa) / k)
         return xb - xa, True
+    iu_a, iu_b = math.floor(ua * nu), math.floor(ub * nu)
+    iv_a, iv_b = math.floor(va * nv), math.floor(vb * nv)
     su = 1 if iu_b > iu_a else -1
     sv = 1 if iv_b > iv_a else -1
     # the next boundary index: increasing u crosses floor+1, decreasing crosses the floor itself
@@ -161,6 +174,8 @@ def _side_crossings(m, x, r, n_cells, row, out, count):
     """y in (r, r+1) where the coordinate ``row`` (0: u, 1: v) crosses k / n_cells along x = const."""
     ga, _ = _map(m, x, float(r))[row], 0
     gb, _ = _map(m, x, float(r + 1))[row], 0
+    if not (abs(ga * n_cells) < _HUGE and abs(gb * n_cells) < _HUGE) or abs(gb - ga) * n_cells > out.shape[0]:
+        return out.shape[0]  # more crossings than breakpoints: the caller falls back
     ka = math.floor(ga * n_cells)
     kb = math.floor(gb * n_cells)
     lo, hi = min(ka, kb) + 1, max(ka, kb)
@@ -192,6 +207,14 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
                 return -1.0
             umin, umax = min(umin, u), max(umax, u)
             vmin, vmax = min(vmin, v), max(vmax, v)
+    # bound the work before any integer is formed: the cells the pixel's box spans (in float, no
+    # overflow), their corners, and the crossings of every sub-scanline
+    span_u = (umax - umin) * nu + 1.0
+    span_v = (vmax - vmin) * nv + 1.0
+    if not (abs(umin * nu) < _HUGE and abs(umax * nu) < _HUGE and abs(vmin * nv) < _HUGE and abs(vmax * nv) < _HUGE):
+        return -1.0
+    if span_u * span_v + 2.0 * (span_u + span_v) > ys.shape[0] or span_u * span_v * (span_u + span_v) > REFERENCE_PIXEL_WORK:
+        return -1.0
     n = 0
     ys[n] = float(r)
     n += 1
@@ -201,10 +224,12 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
     for x in (float(c), float(c + 1)):
         n = _side_crossings(m, x, r, nu, 0, ys, n)
         n = _side_crossings(m, x, r, nv, 1, ys, n)
+    if n >= ys.shape[0]:
+        return -1.0
     # cell corners inside the pixel
     i0, i1 = math.floor(umin * nu) + 1, math.floor(umax * nu)
     j0, j1 = math.floor(vmin * nv) + 1, math.floor(vmax * nv)
-    if (i1 - i0 + 1) * (j1 - j0 + 1) + n > ys.shape[0]:
+    if float(i1 - i0 + 1) * float(j1 - j0 + 1) + n > ys.shape[0]:
         return -1.0
     for i in range(i0, i1 + 1):
         for j in range(j0, j1 + 1):
@@ -225,7 +250,7 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
         h = yy[k + 1] - yy[k]
         if h > 0.0:
             # the scanline integral is linear in y between breakpoints: the midpoint is exact
-            length, _ = _scanline(m, lim, 0.5 * (yy[k] + yy[k + 1]), float(c), float(c + 1), cells, mode, border, acc, h)
+            length, _ = _scanline(m, lim, 0.5 * (yy[k] + yy[k + 1]), float(c), float(c + 1), cells, mode, border, acc, h, MAX_CROSSINGS)
             area += length * h
     return area
 
@@ -254,14 +279,16 @@ def _reference_kernel(maps, inverses, limits, gtri, idx, width, cells, mode, bor
             xc, yc = c + 0.5, r + 0.5
             uc, vc, wc = _map(m, xc, yc)
             rows = abs((m[0, 1] - uc * m[2, 1]) / wc) * cells.shape[1] + abs((m[1, 1] - vc * m[2, 1]) / wc) * cells.shape[0]
-            n_sub = samples * max(1, min(MAX_ROWS, np.int64(math.ceil(rows)) if math.isfinite(rows) else MAX_ROWS))
+            n_sub = samples * max(1, min(MAX_ROWS, np.int64(math.ceil(rows)) if math.isfinite(rows) and rows < MAX_ROWS else MAX_ROWS))
+            # the pixel's work is bounded: crossings per sub-scanline before point sampling
+            cap = min(MAX_CROSSINGS, max(16, REFERENCE_PIXEL_WORK // n_sub))
             total = 0.0
             for s in range(n_sub):
                 y = r + (s + 0.5) / n_sub
-                length, fell = _scanline(m, limits[t], y, float(c), float(c + 1), cells, mode, border, acc, 1.0 / n_sub)
+                length, fell = _scanline(m, limits[t], y, float(c), float(c + 1), cells, mode, border, acc, 1.0 / n_sub, cap)
                 total += length / n_sub
         fallbacks[k] = fb
-        if total > 0.0:
+        if total > 0.0 and math.isfinite(total):
             for ch in range(3):
                 image[r, c, ch] = acc[min(ch, nc - 1)] / total
         else:  # the whole footprint is beyond the far plane: the first cell (never NaN)
@@ -278,8 +305,8 @@ def reference_image(fragments, meshes, camera, textures, background, *, samples:
     """
     if method not in ("exact", "stratified"):
         raise ValueError(f"reference method must be 'exact' or 'stratified', got {method!r}")
-    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 1:
-        raise ValueError(f"reference samples must be a whole number >= 1, got {samples!r}")
+    if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or not 1 <= samples <= MAX_REFERENCE_SAMPLES:
+        raise ValueError(f"reference samples must be a whole number in [1, {MAX_REFERENCE_SAMPLES}], got {samples!r}")
     h, w = fragments.shape
     image = np.empty((h, w, 3))
     image[...] = np.asarray(background, dtype=np.float64)

@@ -63,9 +63,12 @@ def ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso):
 
 @njit(cache=True, inline="always")
 def ewa_lambda(l1, n_levels, bias, min_lod, max_lod):
-    """lambda = max(0, (L - 1) + log2(minor) + bias), clamped to [min_lod, min(max_lod, L - 1)]."""
+    """lambda = max(0, (L - 1) + log2(minor) + bias), clamped to [min_lod, min(max_lod, L - 1)] and
+    then to the levels there are, [0, L - 1]: a negative min_lod or max_lod (or a bias of -inf)
+    gives level 0, as the other MIP filters do, never a level below the pyramid."""
     lam = (n_levels - 1) + math.log2(l1) + bias
-    return min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
+    lam = min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
+    return min(max(lam, 0.0), float(n_levels - 1)) if lam == lam else 0.0
 
 
 @njit(cache=True)
@@ -195,9 +198,11 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     major = np.maximum(np.hypot(jac[:, 0, 0] / texture.width, jac[:, 1, 0] / texture.height),
                        np.hypot(jac[:, 0, 1] / texture.width, jac[:, 1, 1] / texture.height))
     minor = np.maximum(minor, major / options.max_aniso)
-    with np.errstate(divide="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
         lam_max = (L - 1) + np.log2(minor.max()) + options.lod_bias if len(minor) and minor.max() > 0 else 0.0
-    top = int(min(L - 1, max(0, math.floor(min(lam_max, options.max_lod))) + 1))
+    # the same clamps as `ewa_lambda`, in [0, L - 1] whatever the options (inf, -inf, -1e9 ...)
+    lam_top = float(np.clip(np.nan_to_num(min(max(lam_max, options.min_lod), options.max_lod), nan=0.0), 0.0, L - 1))
+    top = int(min(L - 1, math.floor(lam_top) + 1))
     buf, off, widths, heights = pyr.packed(top)
     out = np.empty((len(uv), texture.channels))
     lam = np.empty(len(uv))
