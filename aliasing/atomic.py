@@ -96,6 +96,9 @@ def atomic_dir(path):
         raise OutputError(f"cannot write the folder {str(path)!r}: {_why(e)}; choose another path") from None
     try:
         yield tmp
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o777 & ~umask)
         old = None
         if path.exists():
             old = Path(tempfile.mkdtemp(prefix=f".{path.name}.old.", dir=str(path.parent)))

@@ -10,6 +10,7 @@ from pathlib import Path
 
 from aliasing import __version__
 from aliasing.errors import AliasingError, suggest
+from aliasing.limits import MAX_REFERENCE_SAMPLES
 
 __all__ = ["main"]
 
@@ -29,13 +30,12 @@ def _render(args) -> int:
         check_method(args.filter)
     if args.interp is not None and args.interp not in INTERPOLATIONS:
         raise AliasingError(f"--interp must be one of {', '.join(INTERPOLATIONS)}, got {args.interp!r}{suggest(args.interp, INTERPOLATIONS)}")
+    if args.samples is not None and not 1 <= args.samples <= MAX_REFERENCE_SAMPLES:
+        raise AliasingError(f"--samples must be in [1, {MAX_REFERENCE_SAMPLES}], got {args.samples}")
     t0 = time.perf_counter()
     scene = load_scene(args.scene)
-    if not out.parent.exists():
-        out.parent.mkdir(parents=True, exist_ok=True)
+    check_output(out, "-o/--output")
     t1 = time.perf_counter()
-    if args.samples is not None and args.samples < 1:
-        raise AliasingError(f"--samples must be >= 1, got {args.samples}")
     if args.plan:
         from aliasing.plan import make_plan
 
@@ -79,22 +79,33 @@ def _study(args) -> int:
         raise AliasingError(f"--workers must be >= 1, got {args.workers}")
     if args.scheduler is not None and not args.scheduler.startswith(("tcp://", "tls://", "inproc://")):
         raise AliasingError(f"--scheduler must be a Dask scheduler address like tcp://HOST:PORT, got {args.scheduler!r}")
+    from aliasing.study.runner import check_study_size
+
+    check_study_size(study, args.yes)
+    if args.report:
+        if Path(args.report).suffix.lower() != ".html":
+            raise AliasingError(f"--report must be an .html file, got {args.report!r}")
+        check_output(args.report, "--report")
     if args.plan:
         from aliasing.study.cells import scenario_scene
         from aliasing.plan import make_plan
 
-        first = study.scenarios()[0]
+        first = next(study.iter_scenarios())
         print(f"plan of the first scenario {first}, per filter it changes only footprints and tables:", file=sys.stderr)
         print(make_plan(scenario_scene(study, first), filter_name=study.filters[0].name, metrics=study.metrics,
                         temporal_frames=study.flicker_frames), file=sys.stderr)
     t0 = time.perf_counter()
-    df = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet)
+    df = run_study(study, out, workers=args.workers, scheduler=args.scheduler, progress=not args.quiet, yes=args.yes)
     print(f"study {study.name}: {len(df)} cells in {time.perf_counter() - t0:.1f} s -> {out}/results.csv, results.parquet", file=sys.stderr)
-    front = pareto_table(df)
-    summary = front[front["on_front"]].groupby("filter").size().sort_values(ascending=False)
-    print("filters on the Pareto front of RMS error against shading time (scenarios):", file=sys.stderr)
-    for name, n in summary.items():
-        print(f"  {name:16s} {n}", file=sys.stderr)
+    if "rmse" in df.columns and (df["method"] != "reference").any():
+        front = pareto_table(df)
+        if len(front):
+            summary = front[front["on_front"]].groupby("filter").size().sort_values(ascending=False)
+            print("filters on the Pareto front of RMS error against shading time (scenarios):", file=sys.stderr)
+            for name, n in summary.items():
+                print(f"  {name:16s} {n}", file=sys.stderr)
+    else:
+        print("no Pareto front: the study computes no rmse", file=sys.stderr)
     if args.report:
         from aliasing.report import write_report
 
@@ -121,6 +132,8 @@ def _report(args) -> int:
 def _mappings(args) -> int:
     from aliasing.distortion import load_mapping_study, mapping_statistics
 
+    if args.output:
+        check_output(args.output, "-o/--output")
     df = mapping_statistics(**load_mapping_study(args.study))
     if args.output:
         from aliasing.study.runner import write_atomic
@@ -148,6 +161,10 @@ def _view(args) -> int:
             raise ValueError
     except ValueError:
         raise AliasingError(f"--window must be WIDTHxHEIGHT in pixels, each 200..8192 (e.g. 1800x1000), got {args.window!r}") from None
+    if args.screenshot:
+        check_output(args.screenshot, "--screenshot")
+    if args.html:
+        check_output(args.html, "--html")
     off = bool(args.screenshot or args.html)
     if not off and not os.environ.get("DISPLAY"):
         raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
@@ -181,8 +198,19 @@ def _check(args) -> int:
         for p in problems:
             print(f"  {p}", file=sys.stderr)
         return 1
-    print(f"aliasing check: {len(baseline)} cells hold the baseline {args.baseline}", file=sys.stderr)
+    print(f"aliasing check: all {len(baseline)} cells of the baseline {args.baseline} compared and held", file=sys.stderr)
     return 0
+
+
+def _one_line(e: Exception) -> str:
+    """The error on one line (a message never spreads over several, whatever it quotes)."""
+    return " ".join(str(e).split())
+
+
+def check_output(path, what):
+    from aliasing.atomic import check_output as check
+
+    return check(path, what)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -210,6 +238,7 @@ def _parser() -> argparse.ArgumentParser:
     st.add_argument("--report", help="also write the HTML report, e.g. reports/default.html")
     st.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     st.add_argument("--plan", action="store_true", help="print the effect plan of the first scenario first")
+    st.add_argument("--yes", action="store_true", help="run a study larger than the cell limit (the estimate is printed first)")
     st.set_defaults(func=_study)
     rp = sub.add_parser("report", help="write the self-contained HTML report of a results directory")
     rp.add_argument("results", help="results directory written by `aliasing study`")
@@ -246,7 +275,14 @@ def main(argv=None) -> int:
     try:
         return args.func(args)
     except AliasingError as e:
-        print(f"aliasing {args.command}: error: {e}", file=sys.stderr)
+        print(f"aliasing {args.command}: error: {_one_line(e)}", file=sys.stderr)
+        return 2
+    except OSError as e:  # a file system refusal no check foresaw (disk full, a path removed meanwhile)
+        where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
+        print(f"aliasing {args.command}: error: cannot use{where}: {e.strerror or e}; check the path and its permissions", file=sys.stderr)
+        return 2
+    except MemoryError:
+        print(f"aliasing {args.command}: error: out of memory; lower the resolution, subdivisions or the study's axes", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"aliasing {args.command}: interrupted", file=sys.stderr)

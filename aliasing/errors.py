@@ -20,6 +20,7 @@ __all__ = [
     "ReportError",
     "OutputError",
     "ViewError",
+    "SchedulerError",
     "suggest",
 ]
 
@@ -62,6 +63,10 @@ class ReportError(AliasingError, ValueError):
 
 class ViewError(AliasingError, ValueError):
     """A view cannot be made as asked (pixel outside the image or not on any object)."""
+
+
+class SchedulerError(AliasingError, ConnectionError):
+    """A Dask scheduler cannot be reached at the address given."""
 
 
 class OutputError(AliasingError, OSError):

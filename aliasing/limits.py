@@ -13,7 +13,7 @@ import os
 __all__ = [
     "MAX_RESOLUTION", "MAX_TEXTURE_SIDE", "MAX_CHECKER_SIDE", "MAX_CHECKS", "MAX_SUBDIVISIONS", "MAX_SEGMENTS", "MAX_TRIANGLES",
     "BYTES_PER_TRIANGLE", "MAX_COORD", "MIN_LENGTH", "MAX_FAR_NEAR", "MAX_UV", "MAX_COLOUR", "MAX_REPEATS",
-    "MAX_STUDY_AXIS", "MAX_STUDY_RESOLUTION", "MAX_STUDY_SUBDIVISIONS", "STUDY_CELL_LIMIT", "MAX_REFERENCE_SAMPLES",
+    "MAX_STUDY_AXIS", "MAX_STUDY_RESOLUTION", "MAX_STUDY_SUBDIVISIONS", "STUDY_CELL_LIMIT", "STUDY_HARD_LIMIT", "MAX_REFERENCE_SAMPLES",
     "REFERENCE_PIXEL_WORK", "available_memory", "check_memory",
 ]
 
@@ -54,6 +54,8 @@ MAX_STUDY_RESOLUTION = 8192
 MAX_STUDY_SUBDIVISIONS = 1024
 #: A study with more cells than this is refused unless ``--yes`` is given.
 STUDY_CELL_LIMIT = 20_000
+#: No study holds more cells than this, ``--yes`` or not (its scenario list would not fit in memory).
+STUDY_HARD_LIMIT = 2_000_000
 #: Largest ``--samples`` of the reference.
 MAX_REFERENCE_SAMPLES = 1024
 #: Cell crossings and point samples the reference spends on one pixel at most: past it a

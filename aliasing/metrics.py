@@ -19,6 +19,11 @@ surface; pixels outside the mask are ignored (both frames show the background th
 - `flicker`: temporal aliasing, from frames under sub-pixel camera motion: the mean per-pixel
   temporal standard deviation of the frames minus that of the reference frames (0: no more
   shimmering than the ground truth).
+
+A metric with nothing to measure -- no covered pixel, no under-sampled pixel for
+`aliasing_error`, no resolvable pixel for `blur` -- is NaN, never a perfect score; `nothing_to_measure`
+says which and why, and a study's row records the pixel counts each metric was taken over
+(``pixels``, ``undersampled_px``, ``resolvable_px``) and that note (``notes``).
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ __all__ = [
     "delta_e",
     "flicker",
     "RESOLVABLE_PX",
+    "nothing_to_measure",
 ]
 
 #: A check at least this many pixels wide counts as resolvable for `blur` (Nyquist needs 2 pixels
@@ -73,9 +79,24 @@ def resolvable_mask(duv, checks, mask) -> np.ndarray:
     return mask & (check_width_px(duv, checks) >= RESOLVABLE_PX)
 
 
+def nothing_to_measure(mask, undersampled=None, resolvable=None) -> dict:
+    """{metric: why} for the metrics that have no pixel to measure (and are therefore NaN)."""
+    out = {}
+    if not np.any(mask):
+        why = "no covered pixel (the surface is not in view)"
+        for m in ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker"):
+            out[m] = why
+        return out
+    if undersampled is not None and not np.any(undersampled):
+        out["aliasing_error"] = "no under-sampled pixel (every check is wider than a pixel)"
+    if resolvable is not None and not np.any(resolvable):
+        out["blur"] = f"no resolvable pixel (no check is {RESOLVABLE_PX:g} pixels wide)"
+    return out
+
+
 def _rms(a, b, sel) -> float:
     if not np.any(sel):
-        return 0.0
+        return float("nan")
     d = np.asarray(a, np.float64)[sel] - np.asarray(b, np.float64)[sel]
     return float(np.sqrt(np.mean(d * d)))
 
@@ -86,7 +107,7 @@ def rmse(frame, reference, mask) -> float:
 
 
 def aliasing_error(frame, reference, undersampled) -> float:
-    """RMS error against the reference over the under-sampled pixels (0 where there are none)."""
+    """RMS error against the reference over the under-sampled pixels (NaN where there are none)."""
     return _rms(frame, reference, undersampled)
 
 
@@ -96,7 +117,7 @@ def moire_energy(frame, reference, mask) -> float:
     f = luminance(frame)
     r = luminance(reference)
     if not mask.any():
-        return 0.0
+        return float("nan")
     mean = r[mask].mean()
     f = np.where(mask, f, mean) - mean
     r = np.where(mask, r, mean) - mean
@@ -117,28 +138,36 @@ def _gradient_energy(y, sel) -> float:
 
 def blur(frame, reference, resolvable) -> float:
     """1 - G(frame) / G(reference), G the luminance gradient energy over resolvable pixels (whose
-    right and lower neighbours are resolvable too); 0 where nothing is resolvable."""
+    right and lower neighbours are resolvable too); NaN where nothing is resolvable."""
     sel = resolvable.copy()
     sel[:, :-1] &= resolvable[:, 1:]
     sel[:-1, :] &= resolvable[1:, :]
     sel[-1, :] = False
     sel[:, -1] = False
+    if not sel.any():
+        return float("nan")
     g_ref = _gradient_energy(luminance(reference), sel)
     if g_ref <= 0:
         return 0.0
     return 1.0 - _gradient_energy(luminance(frame), sel) / g_ref
 
 
-def psnr(frame, reference) -> float:
-    """PSNR in dB of the luminance, data range 1 (scikit-image); inf for identical frames."""
+def psnr(frame, reference, mask=None) -> float:
+    """PSNR in dB of the luminance, data range 1 (scikit-image); inf for identical frames, NaN
+    when ``mask`` is given and covers no pixel."""
+    if mask is not None and not np.any(mask):
+        return float("nan")
     f, r = luminance(frame), luminance(reference)
     if np.array_equal(f, r):
         return float("inf")
     return float(peak_signal_noise_ratio(r, f, data_range=1.0))
 
 
-def ssim(frame, reference) -> float:
-    """Mean SSIM of the luminance, data range 1 (scikit-image, 7 x 7 window)."""
+def ssim(frame, reference, mask=None) -> float:
+    """Mean SSIM of the luminance, data range 1 (scikit-image, 7 x 7 window); NaN when ``mask``
+    is given and covers no pixel."""
+    if mask is not None and not np.any(mask):
+        return float("nan")
     f, r = luminance(frame), luminance(reference)
     win = min(7, min(f.shape) - (1 - min(f.shape) % 2))
     if win < 3:
@@ -154,15 +183,16 @@ def _lab(linear_rgb):
 def delta_e(frame, reference, mask) -> float:
     """Mean CIEDE2000 difference over covered pixels (colour-science), frames in linear sRGB."""
     if not mask.any():
-        return 0.0
+        return float("nan")
     return float(np.mean(colour.delta_E(_lab(frame[mask]), _lab(reference[mask]), method="CIE 2000")))
 
 
 def flicker(frames, references, mask) -> float:
     """Mean temporal std of the frames' luminance minus the references', over pixels covered in
-    every frame (``mask``); frames and references are sequences of (H, W, 3)."""
+    every frame (``mask``); frames and references are sequences of (H, W, 3). NaN when no pixel
+    is covered in every frame or there is a single frame."""
     if not mask.any() or len(frames) < 2:
-        return 0.0
+        return float("nan")
     f = np.stack([luminance(x) for x in frames])
     r = np.stack([luminance(x) for x in references])
     return float(f.std(axis=0)[mask].mean() - r.std(axis=0)[mask].mean())

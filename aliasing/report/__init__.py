@@ -94,6 +94,12 @@ def _scenario_frames(study, scenario, names):
     return frames, ref, frags.mask, maps, persp, abl
 
 
+def _idxmin(series) -> str:
+    """The label of the smallest value, or "n/a" where nothing was measured (all NaN)."""
+    series = series.dropna()
+    return str(series.idxmin()) if len(series) else "n/a (nothing to measure)"
+
+
 def _img(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode()
 
@@ -104,29 +110,77 @@ def write_report(results_dir, out_html) -> Path:
 
     from aliasing.report import figures as F
     from aliasing.study.analysis import pareto_table
-    from aliasing.study.runner import load_results, write_atomic
+    from aliasing.study.runner import load_results
+
+    from aliasing.atomic import atomic_dir, atomic_path, check_output
 
     t0 = time.perf_counter()
     results_dir, out = Path(results_dir), Path(out_html)
     if out.suffix.lower() != ".html":
         raise ReportError(f"-o/--output must be an .html file, got {str(out)!r}")
     df = load_results(results_dir)
+    study = _read_study(results_dir)
+    _check_table(df, results_dir)
+    check_output(out, "-o/--output")
+    figdir = out.parent / f"{out.stem}_figures"
+    if figdir.exists() and not figdir.is_dir():
+        raise ReportError(f"{str(figdir)!r} (where the figures go) is a file; move it or choose another -o/--output")
+    # figures go to a temporary folder swapped in with the HTML: a report that fails half-way
+    # leaves the older report and its figures as they were
+    with atomic_path(out) as html_tmp, atomic_dir(figdir) as tmpdir:
+        html = _build(df, study, figdir.name, tmpdir, F, t0, jinja2, pareto_table)
+        Path(html_tmp).write_text(html, encoding="utf-8")
+    return out
+
+
+def _read_study(results_dir: Path) -> dict:
     sp = results_dir / "study.json"
     if not sp.is_file():
         raise ReportError(f"{str(sp)!r} is missing: {results_dir} is not a study's results directory")
-    study = json.loads(sp.read_text())
+    try:
+        study = json.loads(sp.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ReportError(f"{str(sp)!r} is corrupt ({e}); re-run the study to rewrite it") from None
+    ok = isinstance(study, dict) and isinstance(study.get("name"), str) and isinstance(study.get("scene"), dict) and all(
+        isinstance(study["scene"].get(k), (int, float)) and not isinstance(study["scene"].get(k), bool) for k in ("fov_y", "plane_size", "repeats"))
+    if not ok:
+        raise ReportError(f"{str(sp)!r} is not a study as `aliasing study` writes it (name, scene.fov_y, plane_size, repeats); "
+                          f"re-run the study to rewrite it")
+    return study
+
+
+_TABLE_COLUMNS = ("filter", "method", "distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "time_shade_s",
+                  "storage_ratio")
+
+
+def _check_table(df, results_dir) -> None:
+    """Refuse a results table a report cannot be drawn from: no rows, only the reference, missing
+    columns or metrics, metrics with no finite value."""
     missing = [m for m in REQUIRED_METRICS if m not in df.columns]
     if missing:
         raise ReportError(f"the report is built on the metrics {', '.join(REQUIRED_METRICS)}; this study lacks {', '.join(missing)}: "
                           f"add them to the study's [metrics] compute list and run it again")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    figdir = out.parent / f"{out.stem}_figures"
-    figdir.mkdir(exist_ok=True)
+    cols = [c for c in _TABLE_COLUMNS if c not in df.columns]
+    if cols:
+        raise ReportError(f"the results table of {results_dir} lacks the column(s) {', '.join(cols)}; re-run the study to rewrite it")
+    if not len(df):
+        raise ReportError(f"the results table of {results_dir} holds no cells; run the study first")
+    if not (df["method"] != "reference").any():
+        raise ReportError(f"the results table of {results_dir} holds only the reference; a report compares filters against it: "
+                          f"add filters to the study")
+    for c in ("distance", "obliquity", "texture_size", "checks", "resolution", "time_shade_s") + REQUIRED_METRICS[2:]:
+        vals = np.asarray(df[c], dtype=float) if df[c].dtype != object else np.array([np.nan])
+        if not np.isfinite(vals).any():
+            raise ReportError(f"column {c} of the results table of {results_dir} holds no finite number; re-run the study")
+
+
+def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
+    """The report's HTML, its figures written into ``figdir`` (named ``fig_name`` beside the page)."""
     F.style()
     figs = {}
 
     def add(key, fig, caption):
-        figs[key] = {"src": _img(F.save(fig, figdir / key)), "caption": caption, "file": f"{figdir.name}/{key}.png"}
+        figs[key] = {"src": _img(F.save(fig, figdir / key)), "caption": caption, "file": f"{fig_name}/{key}.png"}
 
     add("error_vs_distance", F.error_vs_distance(df), "Aliasing error against viewing distance, one panel per obliquity.")
     add("heat_aliasing", F.heatmaps(df, "aliasing_error", "viridis"), "Aliasing error over distance x obliquity, per filter (shared scale).")
@@ -139,7 +193,7 @@ def write_report(results_dir, out_html) -> Path:
     methods = dict(zip(df["filter"], df["method"]))
     scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
     cand = F._first(df[(df["method"] != "reference")], [])
-    worst = cand.groupby(scen_cols)["aliasing_error"].max().sort_values()
+    worst = cand.groupby(scen_cols)["aliasing_error"].max().dropna().sort_values()
     scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
     frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=lambda n: F.ORDER.index(n) if n in F.ORDER else 99))
     rows = np.nonzero(mask.any(axis=1))[0]
@@ -159,8 +213,8 @@ def write_report(results_dir, out_html) -> Path:
     if "error" not in views:
         views["src"] = _img(Path(views["png"]).read_bytes())
         views["page_b64"] = base64.b64encode(Path(views["html"]).read_bytes()).decode()
-        views["file"] = f"{figdir.name}/{Path(views['png']).name}"
-        views["page"] = f"{figdir.name}/{Path(views['html']).name}"
+        views["file"] = f"{fig_name}/{Path(views['png']).name}"
+        views["page"] = f"{fig_name}/{Path(views['html']).name}"
     else:
         import sys
 
@@ -171,8 +225,8 @@ def write_report(results_dir, out_html) -> Path:
     for o, g in cand.groupby("obliquity"):
         m = g.groupby("filter")[["aliasing_error", "blur", "rmse", "time_shade_s"]].mean()
         ok = m[m["rmse"] <= m["rmse"].min() * 1.5]
-        summary.append({"obliquity": f"{o:g}°", "aliasing": m["aliasing_error"].idxmin(), "blur": m["blur"].abs().idxmin(),
-                        "rmse": m["rmse"].idxmin(), "fast": ok["time_shade_s"].idxmin()})
+        summary.append({"obliquity": f"{o:g}°", "aliasing": _idxmin(m["aliasing_error"]), "blur": _idxmin(m["blur"].abs()),
+                        "rmse": _idxmin(m["rmse"]), "fast": _idxmin(ok["time_shade_s"])})
     table = (cand.groupby("filter")[[c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flicker", "mean_lod", "texels_per_pixel",
                                                     "storage_ratio", "time_shade_s") if c in cand.columns]].mean().reindex(names))
     front = pareto_table(df)
@@ -195,5 +249,4 @@ def write_report(results_dir, out_html) -> Path:
         table=table.reset_index().to_dict("records"), on_front=on_front.to_dict(), metrics_doc=inspect.getdoc(metrics_mod),
         filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), env=env, scenario=scenario, views=views,
         generated=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), build_s=f"{time.perf_counter() - t0:.1f}")
-    write_atomic(out, html)
-    return out
+    return html

@@ -13,8 +13,8 @@ import numpy as np
 from aliasing import __version__
 from aliasing.camera import Camera
 from aliasing.geometry import checker_plane
-from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim,
-                              undersampled_mask)
+from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, nothing_to_measure, psnr, resolvable_mask, rmse,
+                              ssim, undersampled_mask)
 from aliasing.raster import rasterize
 from aliasing.reference import reference_image
 from aliasing.render import shade
@@ -24,7 +24,7 @@ from aliasing.filters.sat import table_for
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 3
+CACHE_VERSION = 4
 
 
 def environment() -> dict:
@@ -200,9 +200,9 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         if "rmse" in study.metrics:
             row["rmse"] = rmse(image, ref, m)
         if "psnr" in study.metrics:
-            row["psnr"] = psnr(np.where(m[..., None], image, 0.0), np.where(m[..., None], ref, 0.0))
+            row["psnr"] = psnr(np.where(m[..., None], image, 0.0), np.where(m[..., None], ref, 0.0), m)
         if "ssim" in study.metrics:
-            row["ssim"] = ssim(image, ref)
+            row["ssim"] = ssim(image, ref, m)
         if "uv_error" in study.metrics:
             row["uv_error"] = uv_error
         if "delta_e" in study.metrics:
@@ -210,6 +210,11 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         if moving is not None:
             seq = [_frame(mv[1], mv[0], tex, fspec, mv[2]) for mv in moving]
             row["flicker"] = flicker(seq, [mv[3] for mv in moving], common)
+            row["flicker_px"] = int(common.sum())
+        empty = nothing_to_measure(m, under, resolv)
+        if moving is not None and not common.any():
+            empty.setdefault("flicker", "no pixel covered in every moving frame")
+        row["notes"] = "; ".join(f"{k}: NaN, {why}" for k, why in empty.items() if k in study.metrics)
         lod = diag.get("lod", diag.get("lod_u"))
         row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
         tx = diag.get("texels")

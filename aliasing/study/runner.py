@@ -19,8 +19,11 @@ from __future__ import annotations
 import dataclasses
 import fcntl
 import json
+import math
 import os
 import sys
+import threading
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from multiprocessing import get_context
 from pathlib import Path
@@ -28,15 +31,22 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from aliasing.atomic import atomic_path, write_atomic
+from aliasing import limits
+from aliasing.atomic import atomic_path, stale_temporaries, write_atomic
 
 if TYPE_CHECKING:
     import pandas
 
-from aliasing.errors import AliasingError, ResultsError
+from aliasing.errors import AliasingError, ResultsError, SchedulerError, StudyError
 from aliasing.study.cells import cell_key, run_scenario
 
-__all__ = ["run_study", "write_atomic", "load_results", "ResultsError"]
+__all__ = ["run_study", "write_atomic", "load_results", "ResultsError", "estimate_seconds", "check_study_size", "read_cell",
+           "NUMERIC_COLUMNS"]
+
+#: Columns of a results table that hold numbers (metrics, their inputs, timings, storage).
+NUMERIC_COLUMNS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker", "uv_error", "mean_lod",
+                   "texels_per_pixel", "storage_bytes", "storage_ratio", "time_raster_s", "time_shade_s", "time_reference_s",
+                   "time_frame_s", "pixels", "undersampled_px", "resolvable_px", "temporal_frames")
 
 
 def _prepare(out: Path):
@@ -45,14 +55,23 @@ def _prepare(out: Path):
         probe = out / ".write-test"
         probe.write_text("ok")
         probe.unlink()
+        probe = out / "cells" / ".write-test"  # a read-only cells/ would lose every computed cell
+        probe.write_text("ok")
+        probe.unlink()
     except OSError as e:
-        raise ResultsError(f"results directory {str(out)!r} is not writable ({e.strerror}); choose another -o/--output") from None
-    lock = open(out / ".lock", "w")
+        raise ResultsError(f"results directory {str(out)!r} is not writable ({e.strerror}: {e.filename}); choose another -o/--output") from None
+    try:
+        lock = open(out / ".lock", "w")
+    except OSError as e:
+        raise ResultsError(f"results directory {str(out)!r}: cannot open its .lock ({e.strerror}); choose another -o/--output") from None
     try:
         fcntl.flock(lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
     except BlockingIOError:
         lock.close()
         raise ResultsError(f"results directory {str(out)!r} is in use by another study (its .lock is held); wait or use another -o") from None
+    # what a killed run left half-written (atomic_path's temporaries): no writer is alive now
+    for folder in (out, out / "cells", out / "frames"):
+        stale_temporaries(folder)
     return lock
 
 
@@ -72,10 +91,100 @@ def _task(study, scenario, filters, frames_dir, full=False):
     return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)], late
 
 
-def _init_worker(threads: int):
+def _watch_parent(parent: int, period: float = 0.5):
+    """Exit this worker as soon as the study's main process is gone (SIGKILL leaves no chance to
+    stop the pool): the worker is re-parented, so its parent pid changes."""
+    while True:
+        time.sleep(period)
+        if os.getppid() != parent:
+            os._exit(3)
+
+
+def _init_worker(threads: int, parent: int | None = None):
     import numba
 
     numba.set_num_threads(max(1, threads))
+    if parent is not None:
+        threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="aliasing-parent-watch").start()
+
+
+def estimate_seconds(study, n_cells: int, workers: int) -> float:
+    """A rough wall time for ``n_cells`` cells of ``study`` on ``workers`` processes: per cell a
+    fixed cost plus the shading passes over its pixels (the repeats, the flicker frames and the
+    reference), measured at about 2e-7 s per pixel and pass on one core of the CI machine."""
+    res = max(study.axes.get("resolution", [128]))
+    passes = (study.repeats + 2) * (study.flicker_frames if "flicker" in study.metrics else 1) + 2
+    per_cell = 0.02 + res * res * 2e-7 * passes
+    return n_cells * per_cell / max(1, workers)
+
+
+def _duration(s: float) -> str:
+    if s < 90:
+        return f"{s:.0f} s"
+    if s < 5400:
+        return f"{s / 60:.0f} min"
+    if s < 172800:
+        return f"{s / 3600:.1f} h"
+    return f"{s / 86400:.0f} days"
+
+
+def check_study_size(study, yes: bool = False) -> None:
+    """Refuse a study with more cells than `limits.STUDY_CELL_LIMIT` unless ``yes``, and any past
+    `limits.STUDY_HARD_LIMIT` (its scenario list alone would not fit in memory)."""
+    n = study.n_cells
+    what = f"{study.n_scenarios:,} scenarios x {len(study.filters)} filters = {n:,} cells"
+    if n > limits.STUDY_HARD_LIMIT:
+        raise StudyError(f"study {study.name}: {what}, more than the {limits.STUDY_HARD_LIMIT:,} a study may hold; "
+                         f"use fewer axis values or split it into several studies")
+    if n > limits.STUDY_CELL_LIMIT and not yes:
+        raise StudyError(f"study {study.name}: {what} (about {_duration(estimate_seconds(study, n, os.cpu_count() or 1))}), "
+                         f"more than {limits.STUDY_CELL_LIMIT:,}; give --yes to run it anyway, or use fewer axis values")
+
+
+def read_cell(path: Path, study=None):
+    """A cell file's row, or (None, why) when it is unreadable or not a cell of this study: not a
+    JSON object, no filter or method, or a metric that is neither a number nor nan/inf."""
+    try:
+        row = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        return None, f"unreadable ({e})"
+    if not isinstance(row, dict):
+        return None, f"not a JSON object (a {type(row).__name__})"
+    for key in ("filter", "method"):
+        if not isinstance(row.get(key), str):
+            return None, f"has no {key}"
+    wanted = list(study.metrics) if study is not None else []
+    wanted = [m for m in wanted if m != "flicker" or "flicker" in row] + ["time_shade_s", "pixels"]
+    for m in wanted:
+        v = row.get(m)
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) or v in ("nan", "inf", "-inf")):
+            return None, f"has {m} = {v!r}, not a number"
+    for m in NUMERIC_COLUMNS:
+        v = row.get(m, 0.0)
+        if isinstance(v, bool) or not (isinstance(v, (int, float)) or v in ("nan", "inf", "-inf")):
+            return None, f"has {m} = {v!r}, not a number"
+    return row, ""
+
+
+def _check_scheduler(address: str, timeout: float = 5.0) -> None:
+    """Fail fast, with the address, when nothing listens at a tcp:// scheduler address."""
+    import socket
+    from urllib.parse import urlsplit
+
+    if not address.startswith(("tcp://", "tls://")):
+        return
+    try:
+        parts = urlsplit(address)
+        host, port = parts.hostname, parts.port
+    except ValueError:
+        host = port = None
+    if not host or not port:
+        raise SchedulerError(f"--scheduler {address!r} needs a host and a port, like tcp://127.0.0.1:8786")
+    try:
+        socket.create_connection((host, port), timeout=timeout).close()
+    except OSError as e:
+        raise SchedulerError(f"--scheduler {address}: no Dask scheduler answers there ({e.strerror or e}); start one with "
+                             f"`dask scheduler` or check the address") from None
 
 
 def _compile_kernels(study, pool, progress: bool) -> list[str]:
@@ -120,15 +229,20 @@ def _json_row(row: dict) -> str:
 
 
 def run_study(study, out, *, workers: int | None = None, scheduler: str | None = None, progress: bool = True,
-              full: bool = False) -> "pandas.DataFrame":
+              full: bool = False, yes: bool = False) -> "pandas.DataFrame":
     """Run the study's missing cells into ``out`` and return the full results table.
 
     ``workers``: local processes (default: all cores); ``scheduler``: a Dask scheduler address
     (``tcp://HOST:PORT``) to run the scenarios on that cluster instead; ``full``: force every
-    effect on instead of following the plan (for the planner's benchmark).
+    effect on instead of following the plan (for the planner's benchmark). Before anything runs
+    it prints the scenario and cell counts and an estimated time, and refuses a study past
+    `limits.STUDY_CELL_LIMIT` cells unless ``yes`` (`check_study_size`).
     """
     from tqdm import tqdm
 
+    check_study_size(study, yes)
+    if scheduler:
+        _check_scheduler(scheduler)
     out = Path(out)
     lock = _prepare(out)
     try:
@@ -139,16 +253,29 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             frames_dir.mkdir(exist_ok=True)
         tasks = []
         all_keys = []
-        for scenario in study.scenarios():
+        for scenario in study.iter_scenarios():
             missing = []
             for f in study.filters:
                 key = cell_key(study, scenario, f)
                 all_keys.append(key)
-                if not (out / "cells" / f"{key}.json").exists():
-                    missing.append(f)
+                path = out / "cells" / f"{key}.json"
+                if path.exists():
+                    row, why = read_cell(path, study)
+                    if row is not None:
+                        continue
+                    print(f"study {study.name}: cell file {path} {why}: computing it again", file=sys.stderr)
+                    try:
+                        path.unlink()
+                    except OSError:
+                        pass
+                missing.append(f)
             if missing:
                 tasks.append((scenario, missing))
         n_cells = sum(len(m) for _, m in tasks)
+        n_workers = 1 if scheduler is None and (workers or os.cpu_count() or 1) == 1 else (workers or os.cpu_count() or 1)
+        print(f"study {study.name}: {study.n_scenarios:,} scenarios x {len(study.filters)} filters = {study.n_cells:,} cells, "
+              f"{n_cells:,} to compute (about {_duration(estimate_seconds(study, n_cells, n_workers))}"
+              f"{'' if scheduler else f' on {min(n_workers, max(1, len(tasks)))} processes'})", file=sys.stderr)
         bar = tqdm(total=n_cells, desc=f"study {study.name}", unit="cell", disable=not progress, file=sys.stderr)
 
         compiled = {"step": [], "workers": []}
@@ -163,7 +290,11 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
         if tasks and scheduler:
             from dask.distributed import Client, as_completed as dask_completed
 
-            with Client(scheduler) as client:
+            try:
+                client = Client(scheduler, timeout="10s")
+            except (OSError, TimeoutError) as e:
+                raise SchedulerError(f"--scheduler {scheduler}: cannot connect ({e}); check that a Dask scheduler runs there") from None
+            with client:
                 futures = [client.submit(_task, study, s, f, frames_dir, full, pure=False) for s, f in tasks]
                 for fut in dask_completed(futures):
                     done(fut.result())
@@ -176,7 +307,8 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
                     done(_task(study, s, f, frames_dir, full))
             else:
                 ctx = get_context("spawn")  # numba's threads do not survive fork
-                with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker, initargs=((os.cpu_count() or 1) // n,)) as pool:
+                with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker,
+                                         initargs=((os.cpu_count() or 1) // n, os.getpid())) as pool:
                     compiled["step"] = _compile_kernels(study, pool, progress)
                     futures = [pool.submit(_task, study, s, f, frames_dir, full) for s, f in tasks]
                     for fut in as_completed(futures):
@@ -199,18 +331,19 @@ def _table(out: Path, keys) -> "pandas.DataFrame":
     rows = []
     for key in keys:
         p = out / "cells" / f"{key}.json"
-        try:
-            row = json.loads(p.read_text())
-        except (OSError, json.JSONDecodeError) as e:
-            raise ResultsError(f"cell file {str(p)!r} is unreadable ({e}); delete it and re-run to recompute it") from None
+        row, why = read_cell(p)
+        if row is None:
+            raise ResultsError(f"cell file {str(p)!r} {why}; delete it and re-run to recompute it")
         row["cell"] = key
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:
         if df[col].dtype == object:
             vals = df[col].map(lambda v: float(v) if v in ("inf", "-inf", "nan") else v)
-            if all(isinstance(v, (int, float)) for v in vals):
+            if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
                 df[col] = vals.astype(float)
+            elif col in NUMERIC_COLUMNS:  # read_cell refused these; never let CSV and parquet disagree
+                raise ResultsError(f"column {col} of the cells in {str(out / 'cells')!r} holds non-numbers; delete those cells and re-run")
     write_atomic(out / "results.csv", df.to_csv(index=False))
     with atomic_path(out / "results.parquet") as tmp:
         df.to_parquet(tmp, index=False)
@@ -225,4 +358,22 @@ def load_results(path) -> "pandas.DataFrame":
     csv = p / "results.csv" if p.is_dir() else p
     if not csv.is_file():
         raise ResultsError(f"no results table at {str(csv)!r}; run `aliasing study STUDY.toml -o {p}` first")
-    return pd.read_csv(csv)
+    try:
+        df = pd.read_csv(csv)
+    except pd.errors.EmptyDataError:
+        raise ResultsError(f"results table {str(csv)!r} is empty (no header, no rows); re-run the study that wrote it") from None
+    except (pd.errors.ParserError, UnicodeDecodeError, OSError, ValueError) as e:
+        raise ResultsError(f"results table {str(csv)!r} is not a readable CSV ({str(e).splitlines()[0]}); re-run the study "
+                           f"or restore the file") from None
+    for col in ("filter", "method"):
+        if col not in df.columns:
+            raise ResultsError(f"results table {str(csv)!r} has no {col!r} column; it is not a study's results.csv")
+    for col in NUMERIC_COLUMNS:
+        if col in df.columns and df[col].dtype == object:
+            num = pd.to_numeric(df[col], errors="coerce")
+            bad = df[col][num.isna() & df[col].notna() & ~df[col].astype(str).str.lower().isin(["nan", "inf", "-inf"])]
+            if len(bad):
+                raise ResultsError(f"results table {str(csv)!r}: column {col} holds {bad.iloc[0]!r} (row {bad.index[0] + 1}), "
+                                   f"not a number; fix the file or re-run the study")
+            df[col] = num
+    return df

@@ -41,11 +41,12 @@ from pathlib import Path
 
 import numpy as np
 
+from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.render import METHODS
 
-__all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES"]
+__all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError"]
 
 METRICS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker", "uv_error")
 AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation")
@@ -79,8 +80,20 @@ class Study:
 
     def scenarios(self) -> list[dict]:
         """Every combination of the axes, as dicts (the study's scenarios)."""
+        return list(self.iter_scenarios())
+
+    def iter_scenarios(self):
+        """The scenarios one at a time (a study's size is checked before they are listed)."""
         names = list(self.axes)
-        return [dict(zip(names, combo)) for combo in itertools.product(*(self.axes[n] for n in names))]
+        return (dict(zip(names, combo)) for combo in itertools.product(*(self.axes[n] for n in names)))
+
+    @property
+    def n_scenarios(self) -> int:
+        return math.prod(len(v) for v in self.axes.values())
+
+    @property
+    def n_cells(self) -> int:
+        return self.n_scenarios * len(self.filters)
 
 
 def _fail(src, where, msg):
@@ -90,18 +103,25 @@ def _fail(src, where, msg):
 def _axis(src, name, value):
     where = f"axes.{name}"
     if name == "interpolation":
-        if not isinstance(value, list) or not value or any(v not in ("perspective", "affine") for v in value):
+        if not isinstance(value, list) or not value or any(not isinstance(v, str) or v not in ("perspective", "affine") for v in value):
             _fail(src, where, f"must be a list of \"perspective\" and/or \"affine\", got {value!r}")
         return list(value)
     if isinstance(value, dict):
         if set(value) != {"geometric"} or not isinstance(value["geometric"], list) or len(value["geometric"]) != 3:
             _fail(src, where, "must be a list of values or { geometric = [start, stop, count] }")
         a, b, n = value["geometric"]
-        if not all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in (a, b, n)) or a <= 0 or b <= 0 or n < 1 or n != int(n):
-            _fail(src, where, f"geometric needs start > 0, stop > 0 and a whole count >= 1, got {value['geometric']}")
+        if (not all(isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in (a, b, n))
+                or a <= 0 or b <= 0 or n < 1 or n != int(n)):
+            _fail(src, where, f"geometric needs finite start > 0, stop > 0 and a whole count >= 1, got {value['geometric']}")
+        if n > limits.MAX_STUDY_AXIS:
+            _fail(src, where, f"geometric count must be at most {limits.MAX_STUDY_AXIS}, got {n}")
         value = [float(x) for x in np.geomspace(a, b, int(n))]
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        _fail(src, where, f"must be a list of numbers, got the single number {value!r}; write [{value!r}]")
     if not isinstance(value, list) or not value:
         _fail(src, where, f"must be a non-empty list of numbers, got {value!r}")
+    if len(value) > limits.MAX_STUDY_AXIS:
+        _fail(src, where, f"must hold at most {limits.MAX_STUDY_AXIS} values, got {len(value)}")
     for x in value:
         if isinstance(x, bool) or not isinstance(x, (int, float)) or not math.isfinite(x):
             _fail(src, where, f"must hold finite numbers, got {x!r}")
@@ -109,16 +129,36 @@ def _axis(src, name, value):
         if any(float(x) != int(x) or x < 1 for x in value):
             _fail(src, where, f"must hold whole numbers >= 1, got {value}")
         value = [int(x) for x in value]
-        if name in ("resolution", "texture_size") and max(value) > 8192:
-            _fail(src, where, f"must be at most 8192, got {max(value)}")
-        if name == "subdivisions" and max(value) > 1024:
-            _fail(src, where, f"must be at most 1024 quads per side, got {max(value)}")
+        if name in ("resolution", "texture_size") and max(value) > limits.MAX_STUDY_RESOLUTION:
+            _fail(src, where, f"must be at most {limits.MAX_STUDY_RESOLUTION}, got {max(value)}")
+        if name == "subdivisions" and max(value) > limits.MAX_STUDY_SUBDIVISIONS:
+            _fail(src, where, f"must be at most {limits.MAX_STUDY_SUBDIVISIONS} quads per side, got {max(value)}")
+        if name == "checks" and max(value) > limits.MAX_CHECKS:
+            _fail(src, where, f"must be at most {limits.MAX_CHECKS} checks per axis, got {max(value)}")
     else:
         value = [float(x) for x in value]
     if name == "obliquity" and any(not 0 <= x <= 90 for x in value):
         _fail(src, where, f"must be degrees in [0, 90], got {value}")
-    if name == "distance" and any(x <= 0 for x in value):
-        _fail(src, where, f"must be > 0, got {value}")
+    if name == "distance" and any(not limits.MIN_LENGTH <= x <= limits.MAX_COORD for x in value):
+        _fail(src, where, f"must be in [{limits.MIN_LENGTH:g}, {limits.MAX_COORD:g}] world units, got {value}")
+    if name == "rotation" and any(abs(x) > 360 * 1000 for x in value):
+        _fail(src, where, f"must be degrees within +-360000, got {value}")
+    return value
+
+
+def _table(src, data, key, what):
+    v = data.get(key, {})
+    if not isinstance(v, dict):
+        _fail(src, key, f"must be a table ([{key}] with {what}), got {type(v).__name__} {v!r}")
+    return v
+
+
+def _names(src, where, value, what):
+    """A list of strings; a lone string is refused rather than split into letters."""
+    if isinstance(value, str):
+        _fail(src, where, f"must be a list of {what}, got the string {value!r}; write [{value!r}]")
+    if not isinstance(value, list) or any(not isinstance(v, str) for v in value):
+        _fail(src, where, f"must be a list of {what} (strings), got {value!r}")
     return value
 
 
@@ -128,15 +168,19 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         if key not in allowed:
             _fail(source, key, f"is not a known section{suggest(key, allowed)}; valid: {', '.join(allowed)}")
     scene = {"fov_y": 60.0, "plane_size": 40.0, "repeats": 20.0}
-    for key, val in data.get("scene", {}).items():
+    bounds = {"fov_y": (0.0, 180.0), "plane_size": (limits.MIN_LENGTH, limits.MAX_COORD), "repeats": (0.0, limits.MAX_REPEATS)}
+    for key, val in _table(source, data, "scene", "fov_y, plane_size, repeats").items():
         if key not in scene:
             _fail(source, f"scene.{key}", f"is not a known key{suggest(key, scene)}; valid: {', '.join(scene)}")
-        if isinstance(val, bool) or not isinstance(val, (int, float)) or not val > 0:
-            _fail(source, f"scene.{key}", f"must be a number > 0, got {val!r}")
+        if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or not val > 0:
+            _fail(source, f"scene.{key}", f"must be a finite number > 0, got {val!r}")
+        lo, hi = bounds[key]
+        if not lo <= val <= hi:
+            _fail(source, f"scene.{key}", f"must be in [{lo:g}, {hi:g}], got {val!r}")
         scene[key] = float(val)
     if not scene["fov_y"] < 180:
         _fail(source, "scene.fov_y", f"must be < 180 degrees, got {scene['fov_y']}")
-    axes_in = data.get("axes", {})
+    axes_in = _table(source, data, "axes", "the axes' values")
     for key in axes_in:
         if key not in AXES:
             _fail(source, f"axes.{key}", f"is not a known axis{suggest(key, AXES)}; valid: {', '.join(AXES)}")
@@ -151,6 +195,12 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
             f = {"name": f}
         if not isinstance(f, dict) or "name" not in f:
             _fail(source, where, "needs a name (e.g. name = \"trilinear\")")
+        if not isinstance(f["name"], str):
+            _fail(source, f"{where}.name", f"must be a filter name (a string), got {f['name']!r}; one of {', '.join(METHODS)}")
+        if not isinstance(f.get("options", {}), dict):
+            _fail(source, f"{where}.options", f"must be a table of filter options (e.g. options = {{ max_aniso = 4 }}), got {f['options']!r}")
+        if not isinstance(f.get("label", ""), str):
+            _fail(source, f"{where}.label", f"must be a string, got {f['label']!r}")
         for key in f:
             if key not in ("name", "options", "label"):
                 _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
@@ -159,40 +209,49 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         try:
             opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
         except AliasingError as e:
-            _fail(source, where, f"is invalid: {e}")
+            raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
         filters.append(FilterSpec(f["name"], opts, str(f.get("label", ""))))
     keys = [f.key for f in filters]
     if len(set(keys)) != len(keys):
         _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")
-    met = data.get("metrics", {})
+    if all(f.name == "reference" for f in filters):
+        _fail(source, "filters", "names only the reference, which every metric compares against; add a filter (e.g. name = \"trilinear\")")
+    met = _table(source, data, "metrics", "compute, flicker_frames, repeats, save_frames")
     for key in met:
         if key not in ("compute", "flicker_frames", "repeats", "save_frames"):
             _fail(source, f"metrics.{key}", f"is not a known key{suggest(key, ['compute', 'flicker_frames', 'repeats', 'save_frames'])}")
-    compute = met.get("compute", [m for m in METRICS if m not in ("delta_e", "uv_error")])
+    compute = _names(source, "metrics.compute", met.get("compute", [m for m in METRICS if m not in ("delta_e", "uv_error")]), "metric names")
+    if not compute:
+        _fail(source, "metrics.compute", f"must name at least one metric, e.g. [\"rmse\"]; valid: {', '.join(METRICS)}")
+    if len(set(compute)) != len(compute):
+        _fail(source, "metrics.compute", f"names a metric twice: {compute}")
     for m in compute:
         if m not in METRICS:
             _fail(source, "metrics.compute", f"names an unknown metric {m!r}{suggest(m, METRICS)}; valid: {', '.join(METRICS)}")
     frames = met.get("flicker_frames", 4)
     reps = met.get("repeats", 3)
-    for nm, v, lo in (("flicker_frames", frames, 2), ("repeats", reps, 1)):
-        if isinstance(v, bool) or not isinstance(v, int) or v < lo:
-            _fail(source, f"metrics.{nm}", f"must be a whole number >= {lo}, got {v!r}")
-    tol = data.get("tolerances", {})
+    for nm, v, lo, hi in (("flicker_frames", frames, 2, 64), ("repeats", reps, 1, 100)):
+        if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
+            _fail(source, f"metrics.{nm}", f"must be a whole number in [{lo}, {hi}], got {v!r}")
+    if not isinstance(met.get("save_frames", False), bool):
+        _fail(source, "metrics.save_frames", f"must be true or false, got {met['save_frames']!r}")
+    tol = _table(source, data, "tolerances", "metric = absolute tolerance")
     for key, v in tol.items():
         if key not in METRICS + ("mean_lod", "texels_per_pixel"):
             _fail(source, f"tolerances.{key}", f"is not a metric{suggest(key, METRICS)}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or v < 0:
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
             _fail(source, f"tolerances.{key}", f"must be a number >= 0, got {v!r}")
     return Study(name, scene, axes, tuple(filters), tuple(compute), frames, reps, {k: float(v) for k, v in tol.items()},
                  bool(met.get("save_frames", False)))
 
 
 def load_study(path) -> Study:
+    from aliasing.scene import read_toml_text
+
     p = Path(path)
-    if not p.is_file():
-        raise StudyError(f"study file {str(p)!r} does not exist; give the path of a .toml study (see studies/)")
+    text = read_toml_text(p, "study", "a .toml study (see studies/)", StudyError)
     try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise StudyError(f"{p}: malformed TOML: {e}") from None
+        raise StudyError(f"{p}: malformed TOML: {e}; check the quoting and brackets there") from None
     return parse_study(data, source=str(p), name=p.stem)
