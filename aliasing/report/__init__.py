@@ -156,6 +156,8 @@ _TABLE_COLUMNS = ("filter", "method", "distance", "obliquity", "rotation", "text
 def _check_table(df, results_dir) -> None:
     """Refuse a results table a report cannot be drawn from: no rows, only the reference, missing
     columns or metrics, metrics with no finite value."""
+    import pandas as pd
+
     missing = [m for m in REQUIRED_METRICS if m not in df.columns]
     if missing:
         raise ReportError(f"the report is built on the metrics {', '.join(REQUIRED_METRICS)}; this study lacks {', '.join(missing)}: "
@@ -169,7 +171,7 @@ def _check_table(df, results_dir) -> None:
         raise ReportError(f"the results table of {results_dir} holds only the reference; a report compares filters against it: "
                           f"add filters to the study")
     for c in ("distance", "obliquity", "texture_size", "checks", "resolution", "time_shade_s") + REQUIRED_METRICS[2:]:
-        vals = np.asarray(df[c], dtype=float) if df[c].dtype != object else np.array([np.nan])
+        vals = pd.to_numeric(df[c], errors="coerce").to_numpy(float)
         if not np.isfinite(vals).any():
             raise ReportError(f"column {c} of the results table of {results_dir} holds no finite number; re-run the study")
 

@@ -338,7 +338,7 @@ def _table(out: Path, keys) -> "pandas.DataFrame":
         rows.append(row)
     df = pd.DataFrame(rows)
     for col in df.columns:
-        if df[col].dtype == object:
+        if not pd.api.types.is_numeric_dtype(df[col]):
             vals = df[col].map(lambda v: float(v) if v in ("inf", "-inf", "nan") else v)
             if all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in vals):
                 df[col] = vals.astype(float)
@@ -369,7 +369,7 @@ def load_results(path) -> "pandas.DataFrame":
         if col not in df.columns:
             raise ResultsError(f"results table {str(csv)!r} has no {col!r} column; it is not a study's results.csv")
     for col in NUMERIC_COLUMNS:
-        if col in df.columns and df[col].dtype == object:
+        if col in df.columns and not pd.api.types.is_numeric_dtype(df[col]):
             num = pd.to_numeric(df[col], errors="coerce")
             bad = df[col][num.isna() & df[col].notna() & ~df[col].astype(str).str.lower().isin(["nan", "inf", "-inf"])]
             if len(bad):
