@@ -64,7 +64,7 @@ def mapping_statistics(shapes=("cylinder", "cube", "sphere"), filters=("bilinear
         under = undersampled_mask(frags.duv, (checks, checks), frags.mask)
         for f in filters:
             img = shade(frags, [tex], f, FilterOptions(), (0.0, 0.0, 0.0), meshes=[mesh], camera=cam)
-            rows.append({"shape": name, "filter": f, "pixels": int(frags.mask.sum()),
+            rows.append({"shape": name, "filter": f, "pixels": int(frags.mask.sum()), "undersampled_px": int(under.sum()),
                          "anisotropy_median": float(np.median(fin)), "anisotropy_p90": float(np.percentile(fin, 90)),
                          "share_anisotropy_gt_2": float(np.mean(fin > 2)), "rmse": rmse(img, ref, frags.mask),
                          "aliasing_error": aliasing_error(img, ref, under)})

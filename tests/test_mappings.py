@@ -136,7 +136,9 @@ def test_mapping_statistics_rank_the_stretch_and_the_filters():
     df = mapping_statistics(filters=("trilinear", "aniso"), resolution=96).set_index(["shape", "filter"])
     med = df["anisotropy_median"].groupby("shape").first()
     assert med["cylinder"] > med["sphere"] and med["cylinder"] > med["cube"] and med.min() >= 1.0
-    assert np.isfinite(df.to_numpy(dtype=float)).all()
+    # aliasing_error is NaN (nothing to measure) exactly where no pixel is under-sampled
+    assert np.isfinite(df.drop(columns=["aliasing_error"]).to_numpy(dtype=float)).all()
+    assert (np.isnan(df["aliasing_error"]) == (df["undersampled_px"] == 0)).all()
     for shape in ("cylinder", "cube", "sphere"):
         assert df.loc[(shape, "aniso"), "rmse"] < df.loc[(shape, "trilinear"), "rmse"]
 
