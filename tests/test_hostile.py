@@ -178,7 +178,7 @@ def test_a_study_says_its_cell_count_and_estimate_before_starting(tmp_path, caps
     p.write_text(toml_doc(STUDY))
     rc, err = run_cli(["study", p, "-o", tmp_path / "r", "-q", "--workers", "1"], capsys)
     assert rc == 0, err
-    assert "1 scenarios x 1 filters = 1 cells, 1 to compute (about" in err
+    assert "1 scenarios x 1 filters = 1 cells, 1 to compute (about 0 s on 1 process)" in err
 
 
 def _children(pid):
@@ -276,7 +276,8 @@ SCENE_CASES = [
     ({"objects": [{"type": "checker_plane", "texture": ["t"]}]}, "objects[0].texture"),
     ({"objects": [{"type": "cube", "subdivisions": 4096}]}, "objects[0].subdivisions"),
     ({"objects": [{"type": "sphere", "n_lon": 4096, "n_lat": 4096}]}, "objects[0].n_lon"),
-    ({"objects": [{"type": "checker_plane", "subdivisions": 2048}, {"type": "checker_plane", "subdivisions": 2048}]}, "objects[1]"),
+    ({"objects": [{"type": "grid", "subdivisions": 1024, "translate": [0, 0, 3]}, {"type": "cube", "subdivisions": 800}]},
+     "objects[1].subdivisions"),
     ({"objects": [{"type": "checker_plane", "distance": 1e300}]}, "objects[0].distance"),
     ({"textures": {"t": {"kind": "checker", "checks": 10**6}}}, "textures.t.checks"),
     ({"camera": {"resolution": [8, 8], "position": [1e300, 1e300, 1e300], "target": [0, 0, 1]}}, "camera.position"),

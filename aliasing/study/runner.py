@@ -128,6 +128,10 @@ def _duration(s: float) -> str:
     return f"{s / 86400:.0f} days"
 
 
+def _processes(n: int) -> str:
+    return f" on {n} process" if n == 1 else f" on {n} processes"
+
+
 def check_study_size(study, yes: bool = False) -> None:
     """Refuse a study with more cells than `limits.STUDY_CELL_LIMIT` unless ``yes``, and any past
     `limits.STUDY_HARD_LIMIT` (its scenario list alone would not fit in memory)."""
@@ -275,7 +279,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
         n_workers = 1 if scheduler is None and (workers or os.cpu_count() or 1) == 1 else (workers or os.cpu_count() or 1)
         print(f"study {study.name}: {study.n_scenarios:,} scenarios x {len(study.filters)} filters = {study.n_cells:,} cells, "
               f"{n_cells:,} to compute (about {_duration(estimate_seconds(study, n_cells, n_workers))}"
-              f"{'' if scheduler else f' on {min(n_workers, max(1, len(tasks)))} processes'})", file=sys.stderr)
+              f"{'' if scheduler else _processes(min(n_workers, max(1, len(tasks))))})", file=sys.stderr)
         bar = tqdm(total=n_cells, desc=f"study {study.name}", unit="cell", disable=not progress, file=sys.stderr)
 
         compiled = {"step": [], "workers": []}
