@@ -37,7 +37,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.parallel import CHUNK, n_chunks
+from aliasing.jit import CHUNK, n_chunks
 from aliasing.limits import MAX_REFERENCE_SAMPLES, REFERENCE_PIXEL_WORK
 from aliasing.raster.projective import depth_limits, object_offsets, projective_maps
 from aliasing.texture.wrap import wrap_index
@@ -259,7 +259,7 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
 @njit(cache=True, parallel=True)
 def _reference_kernel(maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact, image, fallbacks):
     n = idx.shape[0]
-    for c in prange(n_chunks(n)):  # serial rows in a parallel driver: see aliasing.parallel.CHUNK
+    for c in prange(n_chunks(n)):  # serial rows in a parallel driver: see aliasing.jit.CHUNK
         _reference_rows(c * CHUNK, min(n, (c + 1) * CHUNK), maps, inverses, limits, gtri, idx, width, cells, mode, border, samples, exact,
                         image, fallbacks)
 

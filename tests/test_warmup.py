@@ -10,6 +10,7 @@ import sys
 import numpy as np
 from numba import njit
 
+from aliasing.jit import compile_log
 from aliasing.study import warmup
 from aliasing.study.cells import _timed_once
 from aliasing.study.runner import load_results, run_study
@@ -30,7 +31,7 @@ def test_timed_once_does_not_time_a_compilation():
         return x.sum() * 2.0
 
     x = np.arange(10.0)
-    log = warmup.compile_log()
+    log = compile_log()
     n = len(log.compiled)
     out, dt = _timed_once(lambda: f(x))
     assert out == 90.0

@@ -1,13 +1,18 @@
-"""Shared pieces of the filter kernels: input checks, the texel read, and the compiled loops."""
+"""Shared pieces of the filter kernels: input checks, the texel read, and the point and bilinear
+lookups every level-based filter builds on (their rules are documented in `aliasing.filters.point`
+and `aliasing.filters.bilinear`, whose ``sample`` they implement)."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 
 from aliasing.errors import FilterError
+from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["check_inputs", "texel"]
+__all__ = ["check_inputs", "texel", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
 
 
 
@@ -35,3 +40,44 @@ def texel(tex, ii, jj, ch, border):
     if ii < 0 or jj < 0:
         return border[ch]
     return np.float64(tex[jj, ii, ch])
+
+
+@njit(cache=True, inline="always")
+def point_lookup(tex, u, v, mode, border, out):
+    """Point sample at (u, v) into ``out`` (C,): `aliasing.filters.point`'s rule (GL NEAREST)."""
+    h, w = tex.shape[0], tex.shape[1]
+    i = wrap_index(np.int64(math.floor(u * w)), w, mode)
+    j = wrap_index(np.int64(math.floor(v * h)), h, mode)
+    for ch in range(tex.shape[2]):
+        out[ch] = texel(tex, i, j, ch, border)
+
+
+@njit(cache=True, inline="always")
+def bilinear_setup(u, v, w, h, mode):
+    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the notes' formula at (u, v)
+    in a w x h level; computed once per lookup and shared by all channels."""
+    x = texel_coordinate(u, w)
+    y = texel_coordinate(v, h)
+    fi = math.floor(x)
+    fj = math.floor(y)
+    i = np.int64(fi)
+    j = np.int64(fj)
+    return (wrap_index(i, w, mode), wrap_index(i + 1, w, mode),
+            wrap_index(j, h, mode), wrap_index(j + 1, h, mode), x - fi, y - fj)
+
+
+@njit(cache=True, inline="always")
+def bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border):
+    """T(u, v) = (1-a)(1-b) T[i,j] + a(1-b) T[i+1,j] + (1-a) b T[i,j+1] + a b T[i+1,j+1]."""
+    return ((1.0 - a) * (1.0 - b) * texel(tex, i0, j0, ch, border)
+            + a * (1.0 - b) * texel(tex, i1, j0, ch, border)
+            + (1.0 - a) * b * texel(tex, i0, j1, ch, border)
+            + a * b * texel(tex, i1, j1, ch, border))
+
+
+@njit(cache=True, inline="always")
+def bilinear_lookup(tex, u, v, mode, border, out):
+    """Bilinear sample at (u, v) into ``out`` (C,): `aliasing.filters.bilinear`'s formula."""
+    i0, i1, j0, j1, a, b = bilinear_setup(u, v, tex.shape[1], tex.shape[0], mode)
+    for ch in range(tex.shape[2]):
+        out[ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)

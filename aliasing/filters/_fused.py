@@ -12,9 +12,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
-from aliasing.filters.bilinear import lookup as bilinear_lookup
-from aliasing.filters.point import lookup as point_lookup
+from aliasing.filters._common import bilinear_lookup, check_inputs, point_lookup
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
 

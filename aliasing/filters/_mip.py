@@ -7,9 +7,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
-from aliasing.parallel import CHUNK, n_chunks
-from aliasing.filters.bilinear import bilinear_combine, bilinear_setup
+from aliasing.filters._common import bilinear_combine, bilinear_setup, check_inputs
+from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
 

@@ -18,54 +18,19 @@ References
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
-from aliasing.filters._common import texel
+from aliasing.filters import _fused
+from aliasing.filters._common import bilinear_combine, bilinear_setup
+from aliasing.filters._common import bilinear_lookup as lookup
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.texture.wrap import texel_coordinate, wrap_index
 
 __all__ = ["sample", "lookup", "bilinear_setup", "bilinear_combine", "DESCRIPTOR"]
-
-
-@njit(cache=True, inline="always")
-def bilinear_setup(u, v, w, h, mode):
-    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the notes' formula at (u, v)
-    in a w x h level; computed once per lookup and shared by all channels."""
-    x = texel_coordinate(u, w)
-    y = texel_coordinate(v, h)
-    fi = math.floor(x)
-    fj = math.floor(y)
-    i = np.int64(fi)
-    j = np.int64(fj)
-    return (wrap_index(i, w, mode), wrap_index(i + 1, w, mode),
-            wrap_index(j, h, mode), wrap_index(j + 1, h, mode), x - fi, y - fj)
-
-
-@njit(cache=True, inline="always")
-def bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border):
-    """T(u, v) = (1-a)(1-b) T[i,j] + a(1-b) T[i+1,j] + (1-a) b T[i,j+1] + a b T[i+1,j+1]."""
-    return ((1.0 - a) * (1.0 - b) * texel(tex, i0, j0, ch, border)
-            + a * (1.0 - b) * texel(tex, i1, j0, ch, border)
-            + (1.0 - a) * b * texel(tex, i0, j1, ch, border)
-            + a * b * texel(tex, i1, j1, ch, border))
-
-
-@njit(cache=True, inline="always")
-def lookup(tex, u, v, mode, border, out):
-    """Bilinear sample at (u, v) into ``out`` (C,)."""
-    i0, i1, j0, j1, a, b = bilinear_setup(u, v, tex.shape[1], tex.shape[0], mode)
-    for ch in range(tex.shape[2]):
-        out[ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
 
 
 def shade_pixels(texture, fragments, idx, image, options=None, diagnostics=None) -> bool:
     """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`): lookups straight from
     the fragments' uv buffer into the frame."""
-    from aliasing.filters import _fused
-
     _fused.shade_pixels(_fused.BILINEAR, texture, fragments.uv, idx, image)
     return True
 
@@ -81,8 +46,6 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(t, [[0.5, 0.5]], None).ravel().tolist()   # halfway between the two texel centres
     [0.5]
     """
-    from aliasing.filters import _fused
-
     return _fused.sample(_fused.BILINEAR, texture, uv, jacobian)
 
 

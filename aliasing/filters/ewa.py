@@ -32,7 +32,7 @@ from numba import njit, prange
 
 from aliasing.filters._common import check_inputs, texel
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.parallel import CHUNK, n_chunks
+from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.texture.wrap import wrap_index

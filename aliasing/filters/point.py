@@ -12,33 +12,18 @@ References
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from numba import njit
 
-from aliasing.filters._common import texel
+from aliasing.filters import _fused
+from aliasing.filters._common import point_lookup as lookup
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.texture.wrap import wrap_index
 
 __all__ = ["sample", "lookup", "DESCRIPTOR"]
-
-
-@njit(cache=True, inline="always")
-def lookup(tex, u, v, mode, border, out):
-    """Point sample at (u, v) into ``out`` (C,)."""
-    h, w = tex.shape[0], tex.shape[1]
-    i = wrap_index(np.int64(math.floor(u * w)), w, mode)
-    j = wrap_index(np.int64(math.floor(v * h)), h, mode)
-    for ch in range(tex.shape[2]):
-        out[ch] = texel(tex, i, j, ch, border)
 
 
 def shade_pixels(texture, fragments, idx, image, options=None, diagnostics=None) -> bool:
     """The renderer's fused pass (`aliasing.filters._fused.shade_pixels`): lookups straight from
     the fragments' uv buffer into the frame."""
-    from aliasing.filters import _fused
-
     _fused.shade_pixels(_fused.POINT, texture, fragments.uv, idx, image)
     return True
 
@@ -52,8 +37,6 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
     >>> sample(checkerboard(4, 2), [[0.1, 0.1], [0.6, 0.1]], None).ravel().tolist()
     [0.0, 0.0, 0.0, 1.0, 1.0, 1.0]
     """
-    from aliasing.filters import _fused
-
     return _fused.sample(_fused.POINT, texture, uv, jacobian)
 
 

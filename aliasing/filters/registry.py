@@ -13,11 +13,12 @@ from __future__ import annotations
 from aliasing.errors import FilterError, suggest
 from aliasing.filters.descriptor import FilterDescriptor
 
-__all__ = ["register_filter", "unregister_filter", "get_descriptor", "filter_names", "descriptors", "ENTRY_POINT_GROUP"]
+__all__ = ["register_filter", "unregister_filter", "get_descriptor", "filter_names", "descriptors", "plugin_modules", "ENTRY_POINT_GROUP"]
 
 ENTRY_POINT_GROUP = "aliasing.filters"
 _REGISTRY: dict[str, FilterDescriptor] = {}
 _BUILTIN: set[str] = set()
+_FROM_ENTRY_POINTS: set[str] = set()
 _entry_points_loaded = False
 
 
@@ -62,6 +63,20 @@ def _load_entry_points() -> None:
             raise FilterError(f"the filter plug-in {ep.name!r} ({ep.value}) must name a FilterDescriptor, got {type(desc).__name__}")
         if desc.name not in _REGISTRY:
             register_filter(desc)
+            _FROM_ENTRY_POINTS.add(desc.name)
+
+
+def plugin_modules() -> tuple:
+    """The modules that define the filters scripts registered with `register_filter` (not the
+    built-in ones, not those from entry points, which every process finds by itself): a study's
+    worker processes import them, which registers the filters there too. A filter defined in a
+    script's ``__main__`` is registered again when the worker re-runs the script's top level."""
+    mods = []
+    for name, d in _REGISTRY.items():
+        if name in _BUILTIN or name in _FROM_ENTRY_POINTS or d.module in ("", "__main__", "__mp_main__"):
+            continue
+        mods.append(d.module)
+    return tuple(dict.fromkeys(mods))
 
 
 def descriptors() -> dict[str, FilterDescriptor]:

@@ -31,7 +31,7 @@ from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.parallel import CHUNK, n_chunks
+from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions

@@ -30,7 +30,7 @@ from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.parallel import CHUNK, n_chunks
+from aliasing.jit import CHUNK, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 

@@ -209,7 +209,8 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     r0 = int(rows[0]) if len(rows) else 0
     crop = ((r0, min(256, r0 + 96)), (80, 176))
     add("strip", F.image_strip(frames, ref, crop), f"The same crop across filters and the reference, and each frame minus the reference (scenario {scenario}).")
-    add("maps", F.maps_figure(maps), "Per-pixel diagnostics of the same scenario: levels of detail, anisotropy, probe counts.")
+    if maps:
+        add("maps", F.maps_figure(maps), "Per-pixel diagnostics of the same scenario: levels of detail, anisotropy, probe counts.")
     add("perspective", F.pair_figure(persp, "perspective-correct against affine interpolation (mesh refinement helps)"),
         "Affine (screen-space) interpolation distorts the texture; refining the mesh reduces the depth range per triangle and the distortion.")
     add("ablation", F.pair_figure(abl, "MIP levels averaged in linear light against encoded values (sRGB checker)"),

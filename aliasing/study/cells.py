@@ -20,6 +20,7 @@ from aliasing.reference import reference_image
 from aliasing.render import shade
 from aliasing.texture import checkerboard
 from aliasing.filters import get_descriptor
+from aliasing.jit import compile_log
 
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
@@ -112,8 +113,6 @@ def method_frame(scene, fspec, frags, *, name: str | None = None, diagnostics=No
 def _timed_once(fn):
     """(result, seconds) of one call, timed again if numba compiled anything during it: a
     recorded time never includes compilation."""
-    from aliasing.study.warmup import compile_log
-
     log = compile_log()
     n = len(log.compiled)
     t0 = time.perf_counter()
@@ -126,20 +125,16 @@ def _timed_once(fn):
     return out, dt
 
 
-def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False, warm: bool = True) -> list[dict]:
+def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False) -> list[dict]:
     """Rows (one per filter spec in ``filters``) for one scenario of ``study``.
 
     The scenario follows the effect plan (`aliasing.plan`): a single plane needs no z-buffer,
     constant-depth triangles no perspective correction, point and bilinear no Jacobian for
     shading, and shifted frames are rendered only for the flicker metric. ``full=True`` forces
-    every effect on (the benchmark's baseline). ``warm``: first run the study's miniature once in
-    this process (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes
-    compiling or loading a kernel.
+    every effect on (the benchmark's baseline). The caller warms the process first
+    (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes loading a kernel;
+    a compilation during the one-shot reference timing is caught and timed again.
     """
-    if warm:
-        from aliasing.study.warmup import ensure_warm
-
-        ensure_warm(study)
     sc = study.scene
     res = scenario["resolution"]
     scene, frags, plan = scenario_fragments(study, scenario, full=full)

@@ -38,6 +38,8 @@ if TYPE_CHECKING:
     import pandas
 
 from aliasing.errors import AliasingError, ResultsError, SchedulerError, StudyError
+from aliasing.filters.registry import plugin_modules
+from aliasing.jit import compile_log
 from aliasing.study.cells import cell_key, run_scenario
 
 __all__ = ["run_study", "write_atomic", "load_results", "ResultsError", "estimate_seconds", "check_study_size", "read_cell",
@@ -100,10 +102,14 @@ def _watch_parent(parent: int, period: float = 0.5):
             os._exit(3)
 
 
-def _init_worker(threads: int, parent: int | None = None):
+def _init_worker(threads: int, parent: int | None = None, plugins: tuple = ()):
+    import importlib
+
     import numba
 
     numba.set_num_threads(max(1, threads))
+    for module in plugins:  # filters a script registered: importing their module registers them here too
+        importlib.import_module(module)
     if parent is not None:
         threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="aliasing-parent-watch").start()
 
@@ -201,7 +207,7 @@ def _compile_kernels(study, pool, progress: bool) -> list[str]:
     from aliasing.study import warmup
 
     units = warmup.units_for(study)
-    log = warmup.compile_log()
+    log = compile_log()
     before = len(log.compiled)
     bar = tqdm(total=1 + len(units), desc="kernels (compiled on the first run only)", unit="group", disable=not progress,
                file=sys.stderr, leave=False)
@@ -312,7 +318,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             else:
                 ctx = get_context("spawn")  # numba's threads do not survive fork
                 with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker,
-                                         initargs=((os.cpu_count() or 1) // n, os.getpid())) as pool:
+                                         initargs=((os.cpu_count() or 1) // n, os.getpid(), plugin_modules())) as pool:
                     compiled["step"] = _compile_kernels(study, pool, progress)
                     futures = [pool.submit(_task, study, s, f, frames_dir, full) for s, f in tasks]
                     for fut in as_completed(futures):

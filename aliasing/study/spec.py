@@ -197,7 +197,7 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         if not isinstance(f, dict) or "name" not in f:
             _fail(source, where, "needs a name (e.g. name = \"trilinear\")")
         if not isinstance(f["name"], str):
-            _fail(source, f"{where}.name", f"must be a filter name (a string), got {f['name']!r}; one of {', '.join(METHODS)}")
+            _fail(source, f"{where}.name", f"must be a filter name (a string), got {f['name']!r}; one of {', '.join(methods)}")
         if not isinstance(f.get("options", {}), dict):
             _fail(source, f"{where}.options", f"must be a table of filter options (e.g. options = {{ max_aniso = 4 }}), got {f['options']!r}")
         if not isinstance(f.get("label", ""), str):

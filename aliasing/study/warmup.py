@@ -14,7 +14,7 @@ process, so a run goes in three steps:
    the compiled code from the cache; anything still compiled there is recorded, so a gap in the
    groups shows up in ``benchmarks/bench_first_run.py`` instead of in a cell's time.
 
-Each step records what it compiled (`CompileLog`), so "no kernel compiled twice" can be checked.
+Each step records what it compiled (`aliasing.jit.CompileLog`), so "no kernel compiled twice" can be checked.
 """
 
 from __future__ import annotations
@@ -22,50 +22,12 @@ from __future__ import annotations
 import dataclasses
 import time
 
-__all__ = ["CompileLog", "compile_log", "miniature", "prepare", "compile_unit", "ensure_warm", "units_for"]
+from aliasing.jit import compile_log
+
+__all__ = ["miniature", "prepare", "compile_unit", "ensure_warm", "units_for"]
 
 #: The reference's compile cost in seconds (filters carry theirs in their descriptors).
 _REFERENCE_COST = 17.0
-
-
-class CompileLog:
-    """Which numba functions this process compiled (cache misses only: loads from the cache are
-    not compiles), and the time spent compiling them."""
-
-    def __init__(self):
-        self.compiled: list[str] = []
-        self.seconds = 0.0
-        self._open: list[float] = []
-
-    def names(self) -> list[str]:
-        return list(self.compiled)
-
-
-_LOG: CompileLog | None = None
-
-
-def compile_log() -> CompileLog:
-    """The process's compile log, listening to numba's ``numba:compile`` events from the first call."""
-    global _LOG
-    if _LOG is None:
-        from numba.core import event
-
-        log = CompileLog()
-
-        class _Listener(event.Listener):
-            def on_start(self, ev):
-                log._open.append(time.perf_counter())
-
-            def on_end(self, ev):
-                t0 = log._open.pop()
-                if not log._open:  # count nested compiles (callees) once, in the outermost
-                    log.seconds += time.perf_counter() - t0
-                d = ev.data["dispatcher"]
-                log.compiled.append(f"{d.py_func.__module__}.{d.py_func.__qualname__}{tuple(str(a) for a in ev.data['args'])}")
-
-        event.register("numba:compile", _Listener())
-        _LOG = log
-    return _LOG
 
 
 def miniature(study):
@@ -101,7 +63,7 @@ def _mini_fragments(study):
 def prepare(study) -> None:
     """Step 1, in the parent: compile the kernels every method shares (the rasterizer with the
     cells' options, the pyramid and table builds, the parallel drivers' helpers)."""
-    from aliasing.parallel import n_chunks
+    from aliasing.jit import n_chunks
 
     compile_log()
     _, _, (scene, frags, _plan) = _mini_fragments(study)
@@ -141,6 +103,6 @@ def ensure_warm(study) -> list[str]:
     log = compile_log()
     before = len(log.compiled)
     mini, scenario = miniature(study)
-    run_scenario(mini, scenario, list(mini.filters), warm=False)
+    run_scenario(mini, scenario, list(mini.filters))
     _WARM.add(key)
     return log.compiled[before:]

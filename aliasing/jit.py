@@ -1,0 +1,63 @@
+"""The compiled (numba) kernels: how they split a frame's pixels over threads (``prange``), and
+the record of what a process compiled (`compile_log`), so no timing includes a compilation."""
+
+from __future__ import annotations
+
+import time
+
+from numba import njit
+
+__all__ = ["CHUNK", "n_chunks", "CompileLog", "compile_log"]
+
+#: Pixels per task of the parallel drivers. Each heavy kernel is a serial loop over a range of
+#: pixels (``_*_rows``, its helpers inlined there) and a parallel driver over ranges of CHUNK:
+#: numba's parfor passes on a large inlined loop body are what made the first run slow (EWA's
+#: kernel alone took 87 s to compile with the body in the parallel loop, 5 s now), while inlining
+#: into a serial loop keeps the hot path as fast as before (benchmarks/bench_first_run.py).
+CHUNK = 1024
+
+
+@njit(cache=True)
+def n_chunks(n: int) -> int:
+    """How many CHUNK-sized ranges cover n pixels (the parallel drivers' trip count)."""
+    return (n + CHUNK - 1) // CHUNK
+
+
+class CompileLog:
+    """Which numba functions this process compiled (cache misses only: loads from the cache are
+    not compiles), and the time spent compiling them."""
+
+    def __init__(self):
+        self.compiled: list[str] = []
+        self.seconds = 0.0
+        self._open: list[float] = []
+
+    def names(self) -> list[str]:
+        return list(self.compiled)
+
+
+_LOG: CompileLog | None = None
+
+
+def compile_log() -> CompileLog:
+    """The process's compile log, listening to numba's ``numba:compile`` events from the first call."""
+    global _LOG
+    if _LOG is None:
+        from numba.core import event
+
+        log = CompileLog()
+
+        class _Listener(event.Listener):
+            def on_start(self, ev):
+                log._open.append(time.perf_counter())
+
+            def on_end(self, ev):
+                t0 = log._open.pop()
+                if not log._open:  # count nested compiles (callees) once, in the outermost
+                    log.seconds += time.perf_counter() - t0
+                d = ev.data["dispatcher"]
+                log.compiled.append(f"{d.py_func.__module__}.{d.py_func.__qualname__}{tuple(str(a) for a in ev.data['args'])}")
+
+        event.register("numba:compile", _Listener())
+        _LOG = log
+    return _LOG
