@@ -17,13 +17,12 @@ import numpy as np
 
 from aliasing.camera import Camera
 from aliasing.errors import AliasingError, suggest
-from aliasing.filters import FilterOptions
+from aliasing.filters import FilterOptions, filter_names
 from aliasing.geometry import mappings
 from aliasing.metrics import aliasing_error, rmse, undersampled_mask
 from aliasing.raster import rasterize
-from aliasing.reference import reference_image
-from aliasing.filters import filter_names
-from aliasing.render import shade
+from aliasing.render import render
+from aliasing.scene import RenderSettings, Scene, SceneObject
 from aliasing.texture import checkerboard
 
 __all__ = ["mapping_statistics", "anisotropy", "load_mapping_study", "SHAPES"]
@@ -60,14 +59,15 @@ def mapping_statistics(shapes=("cylinder", "cube", "sphere"), filters=None, *, r
     rows = []
     for name in shapes:
         mesh = SHAPES[name]()
+        scene = Scene(cam, {"checker": tex}, [SceneObject(mesh, "checker", {"type": name})], RenderSettings(background=(0.0, 0.0, 0.0)))
         frags = rasterize([mesh], cam)
-        ref = reference_image(frags, [mesh], cam, [tex], (0.0, 0.0, 0.0))
+        ref = render(scene, filter_name="reference", fragments=frags).image
         jac = frags.texel_jacobian(tex.width, tex.height)
         an = anisotropy(jac)
         fin = an[np.isfinite(an)]
         under = undersampled_mask(frags.duv, (checks, checks), frags.mask)
         for f in filters:
-            img = shade(frags, [tex], f, FilterOptions(), (0.0, 0.0, 0.0), meshes=[mesh], camera=cam)
+            img = render(scene, filter_name=f, options=FilterOptions(), fragments=frags).image
             rows.append({"shape": name, "filter": f, "pixels": int(frags.mask.sum()), "undersampled_px": int(under.sum()),
                          "anisotropy_median": float(np.median(fin)), "anisotropy_p90": float(np.percentile(fin, 90)),
                          "share_anisotropy_gt_2": float(np.mean(fin > 2)), "rmse": rmse(img, ref, frags.mask),

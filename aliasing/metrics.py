@@ -28,11 +28,19 @@ says which and why, and a study's row records the pixel counts each metric was t
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from typing import Callable
+
 import colour
 import numpy as np
 from skimage.metrics import peak_signal_noise_ratio, structural_similarity
 
 __all__ = [
+    "METRICS",
+    "Metric",
+    "MetricInputs",
+    "metric_names",
+    "get_metric",
     "luminance",
     "undersampled_mask",
     "resolvable_mask",
@@ -84,8 +92,9 @@ def nothing_to_measure(mask, undersampled=None, resolvable=None) -> dict:
     out = {}
     if not np.any(mask):
         why = "no covered pixel (the surface is not in view)"
-        for m in ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker"):
-            out[m] = why
+        for m in METRICS:
+            if m != "uv_error":  # a property of the interpolation, not of the pixels shown
+                out[m] = why
         return out
     if undersampled is not None and not np.any(undersampled):
         out["aliasing_error"] = "no under-sampled pixel (every check is wider than a pixel)"
@@ -196,3 +205,79 @@ def flicker(frames, references, mask) -> float:
     f = np.stack([luminance(x) for x in frames])
     r = np.stack([luminance(x) for x in references])
     return float(f.std(axis=0)[mask].mean() - r.std(axis=0)[mask].mean())
+
+
+# -- the registry --------------------------------------------------------------------------------
+@dataclass
+class MetricInputs:
+    """What a metric may read of one (scenario, filter) cell: the frame, the reference, the
+    pixel sets, and, on demand, the frames under sub-pixel motion (``moving()`` -> (frames,
+    references, mask of pixels covered in every frame)) and the uv error of the interpolation."""
+
+    image: np.ndarray
+    reference: np.ndarray
+    mask: np.ndarray
+    undersampled: np.ndarray
+    resolvable: np.ndarray
+    moving: Callable | None = None
+    uv_error: float = float("nan")
+
+
+@dataclass(frozen=True)
+class Metric:
+    """One metric: ``compute(inputs) -> float``, the pixel set it is taken over (a column of the
+    study's table: ``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px``), which way
+    is better (``lower``, ``higher``, or ``zero`` for a signed measure whose ideal is 0), whether
+    a study computes it by default, and its definition for the report."""
+
+    name: str
+    compute: Callable
+    pixels: str
+    direction: str
+    definition: str
+    default: bool = True
+    needs_motion: bool = False
+
+
+def _psnr_cell(x: MetricInputs) -> float:
+    m = x.mask[..., None]
+    return psnr(np.where(m, x.image, 0.0), np.where(m, x.reference, 0.0), x.mask)
+
+
+def _flicker_cell(x: MetricInputs) -> float:
+    frames, refs, common = x.moving()
+    return flicker(frames, refs, common)
+
+
+METRICS = {m.name: m for m in (
+    Metric("aliasing_error", lambda x: aliasing_error(x.image, x.reference, x.undersampled), "undersampled_px", "lower",
+           "RMS error against the reference over the under-sampled pixels (a check narrower than a pixel)"),
+    Metric("moire", lambda x: moire_energy(x.image, x.reference, x.mask), "pixels", "lower",
+           "spectral energy of the frame's luminance that the reference lacks, over the reference's energy"),
+    Metric("blur", lambda x: blur(x.image, x.reference, x.resolvable), "resolvable_px", "zero",
+           f"1 - gradient energy of the frame / of the reference where checks are at least {RESOLVABLE_PX:g} px wide "
+           "(negative: extra, aliased detail)"),
+    Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over every covered pixel"),
+    Metric("psnr", _psnr_cell, "pixels", "higher", "peak signal-to-noise ratio in dB (scikit-image, data range 1)"),
+    Metric("ssim", lambda x: ssim(x.image, x.reference, x.mask), "pixels", "higher", "structural similarity of the luminance (scikit-image)"),
+    Metric("delta_e", lambda x: delta_e(x.image, x.reference, x.mask), "pixels", "lower", "mean CIEDE2000 (colour-science)",
+           default=False),
+    Metric("flicker", _flicker_cell, "flicker_px", "lower",
+           "temporal std of the luminance under sub-pixel camera motion minus the reference's", needs_motion=True),
+    Metric("uv_error", lambda x: x.uv_error, "pixels", "lower",
+           "RMS texel distance of the interpolated (u, v) from the exact values", default=False),
+)}
+
+
+def metric_names() -> list[str]:
+    return list(METRICS)
+
+
+def get_metric(name: str) -> Metric:
+    """The metric registered as ``name``; an unknown name lists the valid ones."""
+    from aliasing.errors import AliasingError, suggest
+
+    if isinstance(name, str) and name in METRICS:
+        return METRICS[name]
+    raise AliasingError(f"unknown metric {name!r}{suggest(name, METRICS) if isinstance(name, str) else ''}; "
+                        f"valid metrics: {', '.join(METRICS)}")

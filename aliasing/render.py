@@ -40,6 +40,7 @@ class Frame:
     timings: dict = field(default_factory=dict)
     counters: dict = field(default_factory=dict)
     plan: object = None
+    diagnostics: dict = field(default_factory=dict)
 
     @property
     def mask(self) -> np.ndarray:
@@ -86,44 +87,53 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
 
 
 def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None,
-           plan=None) -> Frame:
-    """Render a `Scene` with its render settings (``filter_name``/``interpolation`` override them).
+           plan=None, options=None, fragments: Fragments | None = None, diagnostics: bool = False) -> Frame:
+    """Render a `Scene` with its render settings (``filter_name``/``interpolation``/``options``
+    override them): the one way a frame is made (the CLI, studies, the report, the views and the
+    distortion statistics all call it).
 
     ``filter_name="reference"`` renders the ground truth (`aliasing.reference`) with
     ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`). The frame follows
     ``plan`` (default: `aliasing.plan.make_plan` for this scene and filter; `Plan.full()` forces
-    every effect on) and reports its stage counters.
+    every effect on) and reports its stage counters. ``fragments``: shade these instead of
+    rasterizing again (a study shades every method of a scenario from one rasterization; they must
+    be the scene's, with the Jacobian where the filter reads it). ``diagnostics``: fill
+    ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order).
     """
-    from aliasing.plan import make_plan
     from aliasing.reference import DEFAULT_SAMPLES, reference_image
 
     settings = scene.render
     name = check_method(filter_name or settings.filter)  # unknown names fail before any work
-    plan = plan or make_plan(scene, filter_name=name)
-    t0 = time.perf_counter()
+    options = settings.options if options is None else options
     meshes = [o.mesh for o in scene.objects]
     textures = [scene.textures[o.texture] for o in scene.objects]
     counters = {}
-    frags = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
-                      jacobian=plan.on("footprints"), extras=False,
-                      perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters)
-    if plan.forced:  # the full path: every pyramid and table built, whether read or not
-        for t in textures:
-            t.mip(settings.options.linear_light).nbytes()
-            t.rip(settings.options.linear_light).nbytes()
-            from aliasing.filters.sat import table_for
+    t0 = time.perf_counter()
+    if fragments is None:
+        from aliasing.plan import make_plan
 
-            table_for(t)
+        plan = plan or make_plan(scene, filter_name=name, diagnostics=diagnostics)
+        fragments = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
+                              jacobian=plan.on("footprints"), extras=False,
+                              perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters)
+    frags = fragments
+    if plan is not None and plan.forced:  # the full path: every pyramid and table built, whether read or not
+        for t in textures:
+            t.mip(options.linear_light).nbytes()
+            t.rip(options.linear_light).nbytes()
+            t.sat()
     t1 = time.perf_counter()
+    diag = {}
     if name == "reference":
         image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
         counters["reference_pixels"] = int(frags.mask.sum())
     else:
-        image = shade(frags, textures, name, settings.options, settings.background, meshes=meshes, camera=scene.camera)
+        image = shade(frags, textures, name, options, settings.background, meshes=meshes, camera=scene.camera,
+                      diagnostics=diag if diagnostics else None)
         counters["reference_pixels"] = 0
     t2 = time.perf_counter()
     built = [t.built() for t in textures]
     counters["pyramid_levels"] = sum(b["mip_levels"] for b in built)
     counters["rip_levels"] = sum(b["rip_levels"] for b in built)
     counters["sat_tables"] = sum(b["sat_tables"] for b in built)
-    return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1}, counters, plan)
+    return Frame(image, frags, name, {"raster": t1 - t0, "shade": t2 - t1}, counters, plan, diag)

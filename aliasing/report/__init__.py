@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from aliasing.errors import AliasingError, ReportError
-from aliasing.filters import DEFAULT_MIP, descriptors, get_descriptor
+from aliasing.filters import DEFAULT_MIP, get_descriptor
 
 __all__ = ["write_report", "ReportError"]
 
@@ -37,44 +37,46 @@ def _doc_parts(module) -> dict:
             "references": [re.sub(r"^\.\. \[\d+\] ", "", r.strip()).replace("\n   ", " ") for r in re.split(r"\n(?=\.\. \[)", refs.group(1).strip())] if refs else []}
 
 
+#: The report shows its scenario at this resolution, on the scene files' display grey.
+REPORT_RESOLUTION = 256
+REPORT_BACKGROUND = (0.18, 0.18, 0.18)
+
+
 def _scenario_scene_data(study, scenario) -> dict:
-    """The report's scenario as a scene file's mapping (256^2): one description for the frames,
-    the maps and the 3D views (which render it in a child process, so it must travel as data)."""
-    sc = study["scene"]
-    return {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": sc["fov_y"],
-                       "resolution": [256, 256], "near": 0.01, "far": 1000.0},
-            "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
-            "objects": [{"type": "checker_plane", "texture": "checker", "size": sc["plane_size"], "repeats": sc["repeats"],
-                         "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
-                         "rotation": float(scenario["rotation"])}],
-            "render": {"filter": "bilinear"}}
+    """The report's scenario as a scene mapping (`aliasing.study.cells.scenario_data`, the study's
+    one scenario builder): one description for the frames, the maps and the 3D views (which render
+    it in a child process, so it must travel as data)."""
+    from aliasing.study.cells import scenario_data
+
+    return scenario_data(study["scene"], scenario, resolution=REPORT_RESOLUTION, background=REPORT_BACKGROUND)
 
 
 def _scenario_frames(study, scenario, names):
-    """Frames, reference and diagnostics of one scenario at 256^2 for the strips and maps."""
+    """Frames, reference and diagnostics of one scenario for the strips and maps, every one made
+    by `aliasing.render.render` from one rasterization."""
+    import dataclasses
+
     from aliasing.filters import FilterOptions
     from aliasing.geometry import checker_plane
-    from aliasing.raster import rasterize
-    from aliasing.reference import reference_image
-    from aliasing.render import shade
+    from aliasing.plan import Plan, make_plan
+    from aliasing.render import render
     from aliasing.scene import parse_scene
     from aliasing.texture import checkerboard
 
     scene = parse_scene(_scenario_scene_data(study, scenario), source="<report scenario>")
-    cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
-    frags = rasterize([mesh], cam)
-    ref = reference_image(frags, [mesh], cam, [tex], (0.18, 0.18, 0.18))
-    frames = {n: shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam) for n in names}
-    maps = {}
-    # every per-pixel map a filter's descriptor declares, for the filters this study ran
-    for n, d in descriptors().items():
-        if not d.maps or n not in names:
-            continue
-        diag = {}
-        shade(frags, [tex], n, FilterOptions(), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam, diagnostics=diag)
-        for key, title, cmap in d.maps:
+    cam = scene.camera
+    # one rasterization with what every method shown needs (the Jacobian for the footprint filters)
+    plan = Plan.union([make_plan(scene, filter_name=n, diagnostics=True) for n in list(names) + [DEFAULT_MIP]])
+    first = render(scene, filter_name="reference", plan=plan)
+    frags, ref = first.fragments, first.image
+    frames, maps = {}, {}
+    for n in names:
+        frame = render(scene, filter_name=n, options=FilterOptions(), fragments=frags, diagnostics=True)
+        frames[n] = frame.image
+        # every per-pixel map the filter's descriptor declares
+        for key, title, cmap in get_descriptor(n).maps:
             img = np.full(frags.shape, np.nan)
-            v = np.asarray(diag[key], float)
+            v = np.asarray(frame.diagnostics[key], float)
             img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
             maps[title] = (img, cmap)
     # perspective against affine interpolation, coarse and refined meshes
@@ -83,16 +85,17 @@ def _scenario_frames(study, scenario, names):
                                ("affine, 8x8 quads", "affine", 8), ("affine, 32x32 quads", "affine", 32)):
         # a plane wholly in front of the eye (depth 1.3 to 10.7: ratio 8), so no near-plane cut
         m2 = checker_plane(cam, size=10.0, repeats=5.0, distance=6.0, obliquity=70.0, rotation=0.0, subdivisions=sub)
-        f2 = rasterize([m2], cam, interp)
-        persp[label] = shade(f2, [tex], DEFAULT_MIP, FilterOptions(), (0.18, 0.18, 0.18), meshes=[m2], camera=cam)
+        plane = dataclasses.replace(scene, objects=[dataclasses.replace(scene.objects[0], mesh=m2)])
+        persp[label] = render(plane, filter_name=DEFAULT_MIP, interpolation=interp, options=FilterOptions()).image
     # linear-light against encoded-space MIP averaging, on an sRGB black/white checker
-    srgb = checkerboard(int(scenario["texture_size"]), int(scenario["checks"]), encoding="srgb")
+    srgb = dataclasses.replace(scene, textures={"checker": checkerboard(int(scenario["texture_size"]), int(scenario["checks"]),
+                                                                        encoding="srgb")})
     abl = {}
     far = frags.mask.copy()
     rows = np.nonzero(frags.mask.any(axis=1))[0]
     far[rows[min(len(rows) - 1, 12)]:] = False
     for label, lin in (("averaged in linear light", True), ("averaged in sRGB-encoded values", False)):
-        img = shade(frags, [srgb], DEFAULT_MIP, FilterOptions(linear_light=lin), (0.18, 0.18, 0.18), meshes=[mesh], camera=cam)
+        img = render(srgb, filter_name=DEFAULT_MIP, options=FilterOptions(linear_light=lin), fragments=frags).image
         abl[f"{label}\nfar rows: {img[far][:, 0].mean():.3f} linear"] = img
     return frames, ref, frags.mask, maps, persp, abl
 
@@ -254,6 +257,8 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     html = loader.get_template("report.html.j2").render(
         title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary,
         table=table.reset_index().to_dict("records"), on_front=on_front.to_dict(), metrics_doc=inspect.getdoc(metrics_mod),
-        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), env=env, scenario=scenario, views=views,
+        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), metric_table=[
+            {"name": m.name, "direction": {"lower": "lower", "higher": "higher", "zero": "closer to 0"}[m.direction], "pixels": m.pixels,
+             "definition": m.definition} for m in metrics_mod.METRICS.values() if m.name in df.columns], env=env, scenario=scenario, views=views,
         generated=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), build_s=f"{time.perf_counter() - t0:.1f}")
     return html

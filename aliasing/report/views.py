@@ -362,12 +362,10 @@ class FootprintViews:
         return int(cc[k]), int(rr[k])
 
     def _render_image(self):
-        from aliasing.render import shade
+        """The scene's frame with its own filter (the reference too), from the views' fragments."""
+        from aliasing.render import render
 
-        s = self.scene
-        textures = [s.textures[o.texture] for o in s.objects]
-        return shade(self.frags, textures, s.render.filter if s.render.filter != "reference" else "trilinear", self.options,
-                     s.render.background, meshes=self.meshes, camera=s.camera)
+        return render(self.scene, options=self.options, fragments=self.frags).image
 
     # -- top row ---------------------------------------------------------------------------
     def _draw_image(self):

@@ -7,13 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from aliasing.metrics import metric_names
 from aliasing.study.spec import AXES
 
 __all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "cost_growth", "DEFAULT_TOLERANCE"]
 
 #: Tolerance for a metric the study file names none for (absolute).
 DEFAULT_TOLERANCE = 1e-9
-_CHECKED = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker", "mean_lod", "texels_per_pixel")
+#: What `check_regression` compares: every registered metric and the per-cell diagnostics.
+_CHECKED = tuple(metric_names()) + ("mean_lod", "texels_per_pixel")
 
 
 def _key_cols(df):

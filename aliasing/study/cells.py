@@ -3,6 +3,7 @@ measure. Each (scenario, filter) pair is a cell: one row of the results table.""
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import platform
@@ -13,14 +14,11 @@ import numpy as np
 from aliasing import __version__
 from aliasing.camera import Camera
 from aliasing.geometry import checker_plane
-from aliasing.metrics import (aliasing_error, blur, delta_e, flicker, moire_energy, nothing_to_measure, psnr, resolvable_mask, rmse,
-                              ssim, undersampled_mask)
+from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
 from aliasing.raster import rasterize
-from aliasing.reference import reference_image
-from aliasing.render import shade
-from aliasing.texture import checkerboard
 from aliasing.filters import get_descriptor
 from aliasing.jit import compile_log
+from aliasing.render import render
 
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
@@ -61,24 +59,33 @@ def _storage(fname, tex, options) -> int:
     return get_descriptor(fname).storage_bytes(tex, options)
 
 
-def _frame(meshes, cam, tex, fspec, frags, diagnostics=None):
-    if fspec is None or fspec.name == "reference":
-        return reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0))
-    return shade(frags, [tex], fspec.name, fspec.options, (0.0, 0.0, 0.0), meshes=meshes, camera=cam, diagnostics=diagnostics)
+def _frame(scene, fspec, frags, diagnostics: bool = False):
+    """A method's `Frame` of a scenario's scene from the scenario's fragments (`render`)."""
+    name = "reference" if fspec is None else fspec.name
+    return render(scene, filter_name=name, options=None if fspec is None else fspec.options, fragments=frags, diagnostics=diagnostics)
 
 
-def scenario_scene(study, scenario: dict):
-    """The `Scene` of one scenario: the study's camera, a checker texture and the checker plane."""
-    from aliasing.scene import Scene, SceneObject
+def scenario_data(scene: dict, scenario: dict, *, resolution: int | None = None, background=(0.0, 0.0, 0.0)) -> dict:
+    """One scenario as a scene mapping (the parsed-TOML form `aliasing.scene.parse_scene` reads):
+    the study's camera (``[scene]`` of the study file: fov_y, plane_size, repeats), a checker
+    texture and the checker plane at the scenario's distance, obliquity and rotation. The one
+    scenario builder: studies render it at the scenario's resolution on black, the report at its
+    own resolution on the display grey (and hands the mapping to its views' child process)."""
+    res = int(resolution or scenario["resolution"])
+    return {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": float(scene["fov_y"]),
+                       "resolution": [res, res], "near": 0.01, "far": 1000.0},
+            "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
+            "objects": [{"type": "checker_plane", "texture": "checker", "size": float(scene["plane_size"]), "repeats": float(scene["repeats"]),
+                         "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
+                         "rotation": float(scenario.get("rotation", 0.0)), "subdivisions": int(scenario.get("subdivisions", 1))}],
+            "render": {"filter": "bilinear", "interpolation": scenario.get("interpolation", "perspective"), "background": list(background)}}
 
-    sc = study.scene
-    cam = _camera(sc, scenario["resolution"])
-    tex = checkerboard(scenario["texture_size"], scenario["checks"])
-    desc = {"type": "checker_plane", "size": sc["plane_size"], "repeats": sc["repeats"], "distance": scenario["distance"],
-            "obliquity": scenario["obliquity"], "rotation": scenario["rotation"]}
-    mesh = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
-                         obliquity=scenario["obliquity"], rotation=scenario["rotation"], subdivisions=scenario.get("subdivisions", 1))
-    return Scene(cam, {"checker": tex}, [SceneObject(mesh, "checker", desc)])
+
+def scenario_scene(study, scenario: dict, **kw):
+    """The `Scene` of one scenario (`scenario_data`, parsed)."""
+    from aliasing.scene import parse_scene
+
+    return parse_scene(scenario_data(study.scene, scenario, **kw), source="<study scenario>")
 
 
 def scenario_fragments(study, scenario: dict, *, full: bool = False):
@@ -107,7 +114,7 @@ def method_frame(scene, fspec, frags, *, name: str | None = None, diagnostics=No
         from aliasing.study.spec import FilterSpec
 
         fspec = FilterSpec(name)
-    return _frame([scene.objects[0].mesh], scene.camera, scene.textures["checker"], fspec, frags, diagnostics)
+    return _frame(scene, fspec, frags, bool(diagnostics)).image
 
 
 def _timed_once(fn):
@@ -154,7 +161,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         t0 = time.perf_counter()
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
-    ref, t_ref = _timed_once(lambda: reference_image(frags, meshes, cam, [tex], (0.0, 0.0, 0.0)))
+    ref, t_ref = _timed_once(lambda: _frame(scene, None, frags).image)
     m = frags.mask
     # uv units per pixel along the plane, for the masks (the checker has `checks` cells per texture)
     duv = frags.duv * 1.0
@@ -172,39 +179,28 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
                                   obliquity=scenario["obliquity"], rotation=scenario["rotation"],
                                   subdivisions=scenario.get("subdivisions", 1))
             f2 = rasterize([mesh2], c2, **raster_kw)  # (the same interpolation as the frame)
-            moving.append((c2, [mesh2], f2, reference_image(f2, [mesh2], c2, [tex], (0.0, 0.0, 0.0))))
-        common = np.logical_and.reduce([mv[2].mask for mv in moving])
+            moved = dataclasses.replace(scene, camera=c2, objects=[dataclasses.replace(scene.objects[0], mesh=mesh2)])
+            moving.append((moved, f2, _frame(moved, None, f2).image))
+        common = np.logical_and.reduce([mv[1].mask for mv in moving])
     rows = []
     for fspec in filters:
-        diag = {}
-        image = _frame(meshes, cam, tex, fspec, frags, diag)
+        frame = _frame(scene, fspec, frags, diagnostics=True)
+        image, diag = frame.image, frame.diagnostics
         best = np.inf
-        for _ in range(study.repeats):
-            t0 = time.perf_counter()
-            _frame(meshes, cam, tex, fspec, frags)
-            best = min(best, time.perf_counter() - t0)
+        for _ in range(study.repeats):  # best of repeats of the shading stage, warm
+            best = min(best, _frame(scene, fspec, frags).timings["shade"])
         row = dict(scenario)
         row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
                    pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
-        if "aliasing_error" in study.metrics:
-            row["aliasing_error"] = aliasing_error(image, ref, under)
-        if "moire" in study.metrics:
-            row["moire"] = moire_energy(image, ref, m)
-        if "blur" in study.metrics:
-            row["blur"] = blur(image, ref, resolv)
-        if "rmse" in study.metrics:
-            row["rmse"] = rmse(image, ref, m)
-        if "psnr" in study.metrics:
-            row["psnr"] = psnr(np.where(m[..., None], image, 0.0), np.where(m[..., None], ref, 0.0), m)
-        if "ssim" in study.metrics:
-            row["ssim"] = ssim(image, ref, m)
-        if "uv_error" in study.metrics:
-            row["uv_error"] = uv_error
-        if "delta_e" in study.metrics:
-            row["delta_e"] = delta_e(image, ref, m)
+        def motion(fspec=fspec):
+            if moving is None:
+                return [], [], np.zeros_like(m)
+            return [_frame(mv[0], fspec, mv[1]).image for mv in moving], [mv[2] for mv in moving], common
+
+        inputs = MetricInputs(image, ref, m, under, resolv, motion, uv_error)
+        for name in study.metrics:  # the registry (aliasing.metrics.METRICS) computes each
+            row[name] = METRICS[name].compute(inputs)
         if moving is not None:
-            seq = [_frame(mv[1], mv[0], tex, fspec, mv[2]) for mv in moving]
-            row["flicker"] = flicker(seq, [mv[3] for mv in moving], common)
             row["flicker_px"] = int(common.sum())
         empty = nothing_to_measure(m, under, resolv)
         if moving is not None and not common.any():

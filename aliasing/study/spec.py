@@ -44,11 +44,13 @@ import numpy as np
 from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
+from aliasing.metrics import get_metric, metric_names
 from aliasing.render import method_names
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError"]
 
-METRICS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flicker", "uv_error")
+#: Every metric a study can compute (the registry: `aliasing.metrics.METRICS`).
+METRICS = tuple(metric_names())
 AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation")
 _AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128],
                   "subdivisions": [1], "interpolation": ["perspective"]}
@@ -221,7 +223,7 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
     for key in met:
         if key not in ("compute", "flicker_frames", "repeats", "save_frames"):
             _fail(source, f"metrics.{key}", f"is not a known key{suggest(key, ['compute', 'flicker_frames', 'repeats', 'save_frames'])}")
-    compute = _names(source, "metrics.compute", met.get("compute", [m for m in METRICS if m not in ("delta_e", "uv_error")]), "metric names")
+    compute = _names(source, "metrics.compute", met.get("compute", [m for m in METRICS if get_metric(m).default]), "metric names")
     if not compute:
         _fail(source, "metrics.compute", f"must name at least one metric, e.g. [\"rmse\"]; valid: {', '.join(METRICS)}")
     if len(set(compute)) != len(compute):
