@@ -18,6 +18,7 @@ import numpy as np
 from aliasing.camera import Camera
 from aliasing.errors import AliasingError, suggest
 from aliasing.filters import FilterOptions, filter_names
+from aliasing.footprint import singular_values_of
 from aliasing.geometry import mappings
 from aliasing.metrics import aliasing_error, rmse, undersampled_mask
 from aliasing.raster import rasterize
@@ -33,7 +34,7 @@ SHAPES = {"cylinder": lambda: mappings.cylinder(128, 8, 1.0, 2.0).transformed(np
 
 def anisotropy(jac: np.ndarray) -> np.ndarray:
     """sigma_max / sigma_min of each Jacobian (N, 2, 2); inf where J is singular."""
-    s = np.linalg.svd(jac, compute_uv=False)
+    s = singular_values_of(jac)  # aliasing.footprint: one definition of J's singular values
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(s[:, 1] > 0, s[:, 0] / s[:, 1], np.inf)
 

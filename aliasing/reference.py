@@ -39,6 +39,7 @@ from numba import njit, prange
 
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.limits import MAX_REFERENCE_SAMPLES, REFERENCE_PIXEL_WORK
+from aliasing.footprint import apply_map, global_triangles
 from aliasing.raster.projective import depth_limits, object_offsets, projective_maps
 from aliasing.texture.wrap import wrap_index
 
@@ -158,10 +159,6 @@ def _scanline(m, lim, y, x0, x1, cells, mode, border, acc, scale, cap):
     return xb - xa, False
 
 
-@njit(cache=True, inline="always")
-def _map(m, x, y):
-    w = m[2, 0] * x + m[2, 1] * y + m[2, 2]
-    return (m[0, 0] * x + m[0, 1] * y + m[0, 2]) / w, (m[1, 0] * x + m[1, 1] * y + m[1, 2]) / w, w
 
 
 @njit(cache=True, inline="always")
@@ -173,8 +170,8 @@ def _visible(lim, w):
 @njit(cache=True)
 def _side_crossings(m, x, r, n_cells, row, out, count):
     """y in (r, r+1) where the coordinate ``row`` (0: u, 1: v) crosses k / n_cells along x = const."""
-    ga, _ = _map(m, x, float(r))[row], 0
-    gb, _ = _map(m, x, float(r + 1))[row], 0
+    ga, _ = apply_map(m, x, float(r))[row], 0
+    gb, _ = apply_map(m, x, float(r + 1))[row], 0
     if not (abs(ga * n_cells) < _HUGE and abs(gb * n_cells) < _HUGE) or abs(gb - ga) * n_cells > out.shape[0]:
         return out.shape[0]  # more crossings than breakpoints: the caller falls back
     ka = math.floor(ga * n_cells)
@@ -203,7 +200,7 @@ def _exact_pixel(m, minv, lim, r, c, cells, mode, border, acc, ys):
     umin, umax, vmin, vmax = math.inf, -math.inf, math.inf, -math.inf
     for cx in (float(c), float(c + 1)):
         for cy in (float(r), float(r + 1)):
-            u, v, w = _map(m, cx, cy)
+            u, v, w = apply_map(m, cx, cy)
             if not _visible(lim, w):
                 return -1.0
             umin, umax = min(umin, u), max(umax, u)
@@ -288,7 +285,7 @@ def _reference_rows(k0, k1, maps, inverses, limits, gtri, idx, width, cells, mod
         if total < 0.0:
             # stratified sub-scanlines, adapted to the cell rows the footprint crosses vertically
             xc, yc = c + 0.5, r + 0.5
-            uc, vc, wc = _map(m, xc, yc)
+            uc, vc, wc = apply_map(m, xc, yc)
             rows = abs((m[0, 1] - uc * m[2, 1]) / wc) * cells.shape[1] + abs((m[1, 1] - vc * m[2, 1]) / wc) * cells.shape[0]
             n_sub = samples * max(1, min(MAX_ROWS, np.int64(math.ceil(rows)) if math.isfinite(rows) and rows < MAX_ROWS else MAX_ROWS))
             # the pixel's work is bounded: crossings per sub-scanline before point sampling
@@ -327,7 +324,7 @@ def reference_image(fragments, meshes, camera, textures, background, *, samples:
     inverses[ok] = np.linalg.inv(maps[ok])
     limits = depth_limits(meshes, camera)
     ids = fragments.object_id
-    gtri = np.where(fragments.mask, object_offsets(meshes)[np.maximum(ids, 0)] + fragments.triangle_id, 0)
+    gtri = global_triangles(fragments.mask, ids, fragments.triangle_id, object_offsets(meshes))
     total_fb = 0
     for k, tex in enumerate(textures):
         idx = fragments.pixel_indices(ids == k)

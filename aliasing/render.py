@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aliasing.filters import filter_names, get_descriptor
+from aliasing.footprint import global_triangles
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
@@ -76,7 +77,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
             if meshes is None or camera is None:
                 raise ValueError("derivatives='quad' needs the meshes and camera: pass meshes= and camera= to shade()")
             maps = projective_maps(meshes, camera)
-            gtri = np.where(fragments.mask, object_offsets(meshes)[np.maximum(ids, 0)] + fragments.triangle_id, 0)
+            gtri = global_triangles(fragments.mask, ids, fragments.triangle_id, object_offsets(meshes))
             jac = quad_jacobian(maps, gtri, idx, tex.width, tex.height)
         else:
             jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)

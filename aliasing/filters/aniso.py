@@ -27,6 +27,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.footprint import singular_values
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
@@ -44,16 +45,13 @@ def probe_setup(j00, j01, j10, j11, rule, max_aniso):
         if s == 0.0:
             return 1, 0.0, 0.0, 0.0, 0.0
         a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
-        # eigen-decomposition of J^T J = [[p, r], [r, q]]
+        # P_max, P_min: J's singular values, cancellation-free (aliasing.footprint); the major axis:
+        # the eigenvector of J^T J = [[p, r], [r, q]] for the eigenvalue l1 = (P_max / s)^2
+        pmax, pmin = singular_values(j00, j01, j10, j11)
         p = a00 * a00 + a10 * a10
         q = a01 * a01 + a11 * a11
         r = a00 * a01 + a10 * a11
-        tr = p + q
-        disc = math.sqrt(max((p - q) * (p - q) + 4.0 * r * r, 0.0))
-        l1 = 0.5 * (tr + disc)
-        l2 = max(0.5 * (tr - disc), 0.0)
-        pmax = s * math.sqrt(l1)
-        pmin = s * math.sqrt(l2)
+        l1 = (pmax / s) * (pmax / s)
         if abs(r) > 0.0:
             vx, vy = l1 - q, r
         elif p >= q:

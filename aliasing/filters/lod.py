@@ -29,6 +29,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from aliasing.footprint import sigma_max
 from aliasing.filters.options import LOD_RULES
 
 __all__ = ["lod", "rho_of", "lambda_of", "LOD_RULE_CODES"]
@@ -52,13 +53,7 @@ def rho_of(j00, j01, j10, j11, rule, max_aniso):
     rx = math.hypot(j00, j10)  # hypot: no underflow to 0 for tiny footprints, no overflow
     ry = math.hypot(j01, j11)
     if rule == MAJOR:
-        s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
-        if s == 0.0:
-            return 0.0
-        a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
-        # sigma_max of a 2 x 2 matrix as a sum of two non-negative terms: no cancellation (the
-        # eigenvalue form sqrt((a + sqrt(a^2 - 4 det^2)) / 2) lost 1e-9 near equal singular values)
-        return s * 0.5 * (math.hypot(a00 + a11, a01 - a10) + math.hypot(a00 - a11, a01 + a10))
+        return sigma_max(j00, j01, j10, j11)  # cancellation-free (aliasing.footprint)
     hi = max(rx, ry)
     if rule == VULKAN:
         lo = min(rx, ry)

@@ -30,6 +30,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.footprint import box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
@@ -42,8 +43,7 @@ __all__ = ["sample", "rip_lods", "DESCRIPTOR"]
 @njit(cache=True, parallel=True)
 def _rip_lods(jac, bias, min_lod, max_lod, qu, qv, out):
     for k in prange(jac.shape[0]):
-        ru = abs(jac[k, 0, 0]) + abs(jac[k, 0, 1])
-        rv = abs(jac[k, 1, 0]) + abs(jac[k, 1, 1])
+        ru, rv = box_extents(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1])
         out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
         out[k, 1] = min(lambda_of(rv, bias, min_lod, max_lod), qv)
 

@@ -29,6 +29,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
+from aliasing.footprint import box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.texture.sat import SummedAreaTable
@@ -133,8 +134,9 @@ def _sat_rows(k0, k1, t, offset, w0, h0, uv, jac, mode, border, out, texels):
         # the rectangle in the table's texel units (the base level's, scaled to the period)
         cx = uv[k, 0] * w0
         cy = uv[k, 1] * h0
-        eu = max(0.5 * (abs(jac[k, 0, 0]) + abs(jac[k, 0, 1])), 0.5)
-        ev = max(0.5 * (abs(jac[k, 1, 0]) + abs(jac[k, 1, 1])), 0.5)
+        bu, bv = box_extents(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1])
+        eu = max(0.5 * bu, 0.5)
+        ev = max(0.5 * bv, 0.5)
         x0, x1, y0, y1 = cx - eu, cx + eu, cy - ev, cy + ev
         area = (x1 - x0) * (y1 - y0)
         texels[k] = 4 if periodic else 36

@@ -20,8 +20,8 @@ the helper pixels a GPU evaluates beyond a triangle's edges.
 from __future__ import annotations
 
 import numpy as np
-from numba import njit
 
+from aliasing.footprint import apply_map  # noqa: F401 (re-exported: the map is defined there)
 from aliasing.camera import Camera
 
 __all__ = ["projective_maps", "apply_map", "object_offsets", "depth_limits"]
@@ -110,10 +110,3 @@ def object_offsets(meshes) -> np.ndarray:
     return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) if counts else np.zeros(0, np.int64)
 
 
-@njit(cache=True, inline="always")
-def apply_map(m, x, y):
-    """(u, v) = (M (x, y, 1))[:2] / (M (x, y, 1))[2] for one 3 x 3 map, and the denominator W."""
-    uu = m[0, 0] * x + m[0, 1] * y + m[0, 2]
-    vv = m[1, 0] * x + m[1, 1] * y + m[1, 2]
-    ww = m[2, 0] * x + m[2, 1] * y + m[2, 2]
-    return uu / ww, vv / ww, ww

@@ -33,6 +33,7 @@ from aliasing.filters import FilterOptions, get_filter
 from aliasing.filters.aniso import probe_offset, probe_setup
 from aliasing.filters.ewa import weights as ewa_weights
 from aliasing.filters.lod import LOD_RULE_CODES
+from aliasing.footprint import global_triangles
 from aliasing.raster import rasterize
 from aliasing.raster.projective import object_offsets, projective_maps
 from aliasing.texture.colour_space import encode
@@ -89,7 +90,7 @@ def pixel_footprints(scene, pixels, frags=None, maps=None):
     t = np.einsum("nkj,nj->nk", p[:, None, 0] - o, n) / np.einsum("nkj,nj->nk", d, n)
     corners = cam.to_world((o + t[..., None] * d).reshape(-1, 3)).reshape(-1, 4, 3)
     maps = projective_maps(meshes, cam) if maps is None else maps
-    m = maps[object_offsets(meshes)[obj] + tid]  # (N, 3, 3)
+    m = maps[global_triangles(True, obj, tid, object_offsets(meshes))]  # (N, 3, 3)
     hom = np.einsum("nij,nkj->nki", m, np.stack([xs, ys, np.ones_like(xs)], -1))
     return corners, hom[..., :2] / hom[..., 2:3]
 

@@ -1,0 +1,83 @@
+"""A pixel's footprint in texture space: the maths every stage shares, written once.
+
+A pixel's footprint is the image of its square under the projective map from the screen to
+(u, v); to first order the parallelogram uv + J [-1/2, 1/2]^2 with the Jacobian
+J = [[du/dx, du/dy], [dv/dx, dv/dy]] (texels per pixel). The filters choose levels from J's
+column lengths, singular values or bounding box, the reference integrates the projective map
+itself, and the views draw all of them; each quantity is defined here and nowhere else:
+
+- `apply_map`: (u, v) = (M (x, y, 1))[:2] / (M (x, y, 1))[2], the perspective-correct map of one
+  triangle (the notes' perspective-correct barycentric formula in matrix form);
+- `sigma_max`, `singular_values`: J's singular values, cancellation-free (the eigenvalue form
+  sqrt((a + sqrt(a^2 - 4 det^2)) / 2) loses digits near equal singular values);
+- `box_extents`: the sides of the footprint's axis-aligned bounding box, |du/dx| + |du/dy| and
+  |dv/dx| + |dv/dy| (RIP's per-axis scales, SAT's rectangle);
+- `global_triangles`: each covered pixel's triangle as an index into the concatenated triangles of
+  all objects (`aliasing.raster.projective.projective_maps`' order).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+__all__ = ["apply_map", "sigma_max", "singular_values", "singular_values_of", "box_extents", "global_triangles"]
+
+
+@njit(cache=True, inline="always")
+def apply_map(m, x, y):
+    """(u, v) = (M (x, y, 1))[:2] / (M (x, y, 1))[2] for one 3 x 3 map, and the denominator W."""
+    uu = m[0, 0] * x + m[0, 1] * y + m[0, 2]
+    vv = m[1, 0] * x + m[1, 1] * y + m[1, 2]
+    ww = m[2, 0] * x + m[2, 1] * y + m[2, 2]
+    return uu / ww, vv / ww, ww
+
+
+@njit(cache=True, inline="always")
+def sigma_max(j00, j01, j10, j11):
+    """The larger singular value of [[j00, j01], [j10, j11]] as a sum of two non-negative terms,
+    (|(a + d, b - c)| + |(a - d, b + c)|) / 2, after scaling by the largest entry (no overflow)."""
+    s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
+    if s == 0.0:
+        return 0.0
+    a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
+    return s * 0.5 * (math.hypot(a00 + a11, a01 - a10) + math.hypot(a00 - a11, a01 + a10))
+
+
+@njit(cache=True, inline="always")
+def singular_values(j00, j01, j10, j11):
+    """(sigma_max, sigma_min) of J; sigma_min = |det J| / sigma_max (0 for a singular J)."""
+    smax = sigma_max(j00, j01, j10, j11)
+    if smax == 0.0 or not math.isfinite(smax):
+        return smax, 0.0
+    s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
+    det = (j00 / s) * (j11 / s) - (j01 / s) * (j10 / s)
+    return smax, min(abs(det) * s * (s / smax), smax)
+
+
+@njit(cache=True, parallel=True)
+def _singular_values_kernel(jac, out):
+    for k in prange(jac.shape[0]):
+        out[k, 0], out[k, 1] = singular_values(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1])
+
+
+def singular_values_of(jacobian) -> np.ndarray:
+    """(N, 2) singular values (max, min) of Jacobians (N, 2, 2)."""
+    jac = np.ascontiguousarray(jacobian, dtype=np.float64).reshape(-1, 2, 2)
+    out = np.empty((len(jac), 2))
+    _singular_values_kernel(jac, out)
+    return out
+
+
+@njit(cache=True, inline="always")
+def box_extents(j00, j01, j10, j11):
+    """Sides (along u, along v) of the bounding box of the parallelogram J [-1/2, 1/2]^2."""
+    return abs(j00) + abs(j01), abs(j10) + abs(j11)
+
+
+def global_triangles(mask, object_id, triangle_id, offsets) -> np.ndarray:
+    """(H, W) index of each covered pixel's triangle among all objects' triangles (``offsets``:
+    each object's first, `aliasing.raster.projective.object_offsets`); 0 where uncovered."""
+    return np.where(mask, np.asarray(offsets)[np.maximum(object_id, 0)] + triangle_id, 0)
