@@ -12,7 +12,7 @@ from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level"]
+__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
 
 @njit(cache=True, inline="always")
@@ -139,10 +139,16 @@ def _packed_for(pyr, lam, nearest):
     return pyr.packed(top)
 
 
+def levels_read(lam, q) -> np.ndarray:
+    """How many MIP levels a blend at ``lam`` reads (`linear_levels`): 2 where lambda falls
+    strictly between two levels, else 1; the filters' "texels read" diagnostics count from it."""
+    lam = np.asarray(lam)
+    return np.where((lam > 0) & (lam < q) & (lam != np.floor(lam)), 2, 1)
+
+
 def _diagnose(diagnostics, lam, q, nearest):
     if diagnostics is not None:
-        two = (lam > 0) & (lam < q) & (lam != np.floor(lam)) & (not nearest)
-        diagnostics.update(lod=lam, texels=np.where(two, 8, 4))
+        diagnostics.update(lod=lam, texels=4 * (1 if nearest else levels_read(lam, q)))
 
 
 def shade_pixels_mip(texture, fragments, idx, image, options, *, nearest: bool, diagnostics=None) -> bool:

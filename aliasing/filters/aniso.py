@@ -30,7 +30,7 @@ from aliasing.filters._common import check_inputs
 from aliasing.footprint import singular_values
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
-from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
+from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
 from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
 from aliasing.filters.options import FilterOptions
 
@@ -151,8 +151,7 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     _aniso_kernel(buf, off, widths, heights, min(q, top), float(texture.width), float(texture.height), uv, jac,
                   rule, options.max_aniso, lam, texture.wrap_code, texture.border_linear, out)
     if diagnostics is not None:
-        two = (lam > 0) & (lam < q) & (lam != np.floor(lam))
-        diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * np.where(two, 8, 4))
+        diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * 4 * levels_read(lam, q))
     return out
 
 

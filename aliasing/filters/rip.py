@@ -33,7 +33,7 @@ from aliasing.filters._common import check_inputs
 from aliasing.footprint import box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
-from aliasing.filters._mip import top_level, bilinear_in_level, linear_levels
+from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
 
@@ -100,9 +100,7 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     out = np.empty((len(uv), texture.channels))
     _rip_kernel(buf, off, widths, heights, top_j + 1, min(qu, top_i), min(qv, top_j), uv, lam, texture.wrap_code, texture.border_linear, out)
     if diagnostics is not None:
-        fu = (lam[:, 0] > 0) & (lam[:, 0] < qu) & (lam[:, 0] != np.floor(lam[:, 0]))
-        fv = (lam[:, 1] > 0) & (lam[:, 1] < qv) & (lam[:, 1] != np.floor(lam[:, 1]))
-        diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * (1 + fu) * (1 + fv))
+        diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * levels_read(lam[:, 0], qu) * levels_read(lam[:, 1], qv))
     return out
 
 
