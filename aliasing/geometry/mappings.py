@@ -27,6 +27,7 @@ import math
 import numpy as np
 
 from aliasing.errors import GeometryError
+from aliasing.limits import MAX_SEGMENTS
 from aliasing.geometry.mesh import Mesh
 
 __all__ = ["cylinder", "sphere", "cube", "cylinder_uv", "sphere_uv", "cube_uv", "CUBE_FACES", "cube_edges",
@@ -36,8 +37,8 @@ TWO_PI = 2.0 * math.pi
 
 
 def _count(name, n, lo=1):
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < lo or n > 4096:
-        raise GeometryError(f"{name} must be a whole number in [{lo}, 4096], got {n!r}")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < lo or n > MAX_SEGMENTS:
+        raise GeometryError(f"{name} must be a whole number in [{lo}, {MAX_SEGMENTS}], got {n!r}")
     return int(n)
 
 

@@ -8,6 +8,7 @@ import numpy as np
 
 from aliasing.camera import Camera
 from aliasing.errors import GeometryError
+from aliasing.limits import MAX_SUBDIVISIONS
 from aliasing.geometry.mesh import Mesh
 
 __all__ = ["grid", "plane", "checker_plane", "checker_plane_frame"]
@@ -30,8 +31,8 @@ def grid(n: int = 1, width: float = 1.0, height: float = 1.0, uv0=(0.0, 0.0), uv
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise GeometryError(f"grid subdivisions must be a whole number >= 1, got {n!r}")
-    if n > 2048:
-        raise GeometryError(f"grid subdivisions must be <= 2048 (8M triangles), got {n}")
+    if n > MAX_SUBDIVISIONS:
+        raise GeometryError(f"grid subdivisions must be <= {MAX_SUBDIVISIONS} ({2 * MAX_SUBDIVISIONS ** 2 / 1e6:.0f}M triangles), got {n}")
     width = _positive("grid width", width)
     height = _positive("grid height", height)
     k = np.arange(n + 1, dtype=np.float64) / n  # 0 .. 1
