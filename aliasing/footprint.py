@@ -8,6 +8,7 @@ itself, and the views draw all of them; each quantity is defined here and nowher
 
 - `apply_map`: (u, v) = (M (x, y, 1))[:2] / (M (x, y, 1))[2], the perspective-correct map of one
   triangle (the notes' perspective-correct barycentric formula in matrix form);
+- `texel_jacobian`: J in texels per pixel from the uv Jacobian (the u row times W, the v row times H);
 - `sigma_max`, `singular_values`: J's singular values, cancellation-free (the eigenvalue form
   sqrt((a + sqrt(a^2 - 4 det^2)) / 2) loses digits near equal singular values);
 - `box_extents`: the sides of the footprint's axis-aligned bounding box, |du/dx| + |du/dy| and
@@ -23,7 +24,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["apply_map", "sigma_max", "singular_values", "singular_values_of", "box_extents", "global_triangles"]
+__all__ = ["apply_map", "texel_jacobian", "sigma_max", "singular_values", "singular_values_of", "box_extents", "global_triangles"]
 
 
 @njit(cache=True, inline="always")
@@ -33,6 +34,13 @@ def apply_map(m, x, y):
     vv = m[1, 0] * x + m[1, 1] * y + m[1, 2]
     ww = m[2, 0] * x + m[2, 1] * y + m[2, 2]
     return uu / ww, vv / ww, ww
+
+
+@njit(cache=True, inline="always")
+def texel_jacobian(du_dx, du_dy, dv_dx, dv_dy, w, h):
+    """J in texels per pixel from the uv Jacobian (uv units per pixel) of a w x h texture: the u
+    row times w, the v row times h. Returns (j00, j01, j10, j11)."""
+    return du_dx * w, du_dy * w, dv_dx * h, dv_dy * h
 
 
 @njit(cache=True, inline="always")

@@ -10,6 +10,7 @@ from numba import njit, prange
 from aliasing.filters._common import bilinear_combine, bilinear_setup, check_inputs
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
+from aliasing.footprint import texel_jacobian
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
@@ -71,7 +72,8 @@ def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
     flat = duv.reshape(-1, 2, 2)
     for k in prange(idx.shape[0]):
         p = idx[k]
-        rho = rho_of(flat[p, 0, 0] * w0, flat[p, 0, 1] * w0, flat[p, 1, 0] * h0, flat[p, 1, 1] * h0, rule, 1.0)
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], w0, h0)
+        rho = rho_of(j00, j01, j10, j11, rule, 1.0)
         lam[k] = min(lambda_of(rho, bias, min_lod, max_lod), q)
 
 

@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from aliasing.raster.projective import apply_map
+from aliasing.footprint import apply_map, texel_jacobian
 
 __all__ = ["quad_jacobian"]
 
@@ -34,10 +34,7 @@ def _quad(maps, tri, width, idx, tw, th, out):
         u00, v00, _ = apply_map(m, x0, y0)
         u10, v10, _ = apply_map(m, x0 + 1.0, y0)
         u01, v01, _ = apply_map(m, x0, y0 + 1.0)
-        out[k, 0, 0] = (u10 - u00) * tw
-        out[k, 0, 1] = (u01 - u00) * tw
-        out[k, 1, 0] = (v10 - v00) * th
-        out[k, 1, 1] = (v01 - v00) * th
+        out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(u10 - u00, u01 - u00, v10 - v00, v01 - v00, tw, th)
 
 
 def quad_jacobian(maps: np.ndarray, global_triangle: np.ndarray, idx: np.ndarray, width: int, height: int) -> np.ndarray:

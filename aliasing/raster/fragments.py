@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit, prange
 
+from aliasing.footprint import texel_jacobian
+
 __all__ = ["Fragments"]
 
 
@@ -63,10 +65,8 @@ def gather_jacobian(duv, idx, width, height):
     out = np.empty((idx.shape[0], 2, 2))
     for k in prange(idx.shape[0]):
         p = idx[k]
-        out[k, 0, 0] = flat[p, 0, 0] * width
-        out[k, 0, 1] = flat[p, 0, 1] * width
-        out[k, 1, 0] = flat[p, 1, 0] * height
-        out[k, 1, 1] = flat[p, 1, 1] * height
+        out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1],
+                                                                                width, height)
     return out
 
 
