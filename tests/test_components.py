@@ -10,7 +10,7 @@ import pytest
 from aliasing import components
 from aliasing.cli import main
 from aliasing.errors import MissingComponentError
-from aliasing.report.views import _why_no_views, render_report_views
+from aliasing.report.views_job import _why_no_views, render_report_views
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "studies" / "oblique_plane.toml"

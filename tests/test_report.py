@@ -96,7 +96,7 @@ def test_report_opens_its_interactive_views_in_chromium(report, tmp_path):
 
 def test_report_without_3d_views_says_why(tmp_path, monkeypatch):
     """Where VTK cannot render off screen the report is still written, and says what to install."""
-    from aliasing.report import views
+    from aliasing.report import views_job as views
 
     assert "error" in views.render_report_views({"camera": {"fov_y": "wide"}}, tmp_path / "f")  # a failing child process
     class Failed:

@@ -150,7 +150,7 @@ def levels_read(lam, q) -> np.ndarray:
 
 def _diagnose(diagnostics, lam, q, nearest):
     if diagnostics is not None:
-        diagnostics.update(lod=lam, texels=4 * (1 if nearest else levels_read(lam, q)))
+        diagnostics.update(lod=lam, texels=4 * (np.ones(len(lam), np.int64) if nearest else levels_read(lam, q)))
 
 
 def shade_pixels_mip(texture, fragments, idx, image, options, *, nearest: bool, diagnostics=None) -> bool:

@@ -190,8 +190,8 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     cand = F.first_slice(df[(df["method"] != "reference")], [])
     worst = cand.groupby(scen_cols)["aliasing_error"].max().dropna().sort_values()
     scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
-    # the 3D footprint views render in a child process (see render_report_views), meanwhile the figures
-    from aliasing.report.views import start_report_views
+    # the 3D footprint views render in a child process (aliasing.report.views_job), meanwhile the figures
+    from aliasing.report.views_job import start_report_views
 
     views_job = start_report_views(_scenario_scene_data(study, scenario), figdir)
     F.style()
