@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import math
-import os
 import signal
 import socket
 import subprocess
@@ -21,7 +20,7 @@ from hypothesis import strategies as st
 
 from aliasing import limits
 from aliasing.cli import main
-from aliasing.errors import AliasingError, SceneError
+from aliasing.errors import SceneError
 from aliasing.filters import FilterOptions, get_filter
 from aliasing.render import render
 from aliasing.scene import parse_scene
@@ -164,7 +163,7 @@ def test_a_huge_study_prints_its_size_and_is_refused_without_yes(capsys, tmp_pat
     p.write_text(toml_doc(d))
     rc, err = run_cli(["study", p, "-o", tmp_path / "r", "-q"], capsys)
     assert rc == 2
-    line = one_line_error(err, "9,000,000 scenarios", "cells", "split")
+    one_line_error(err, "9,000,000 scenarios", "cells", "split")
     d["axes"]["rotation"] = [0, 1]
     p.write_text(toml_doc(d))
     rc, err = run_cli(["study", p, "-o", tmp_path / "r", "-q"], capsys)

@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from aliasing.errors import AliasingError, ReportError
+from aliasing.errors import ReportError
 from aliasing.filters import DEFAULT_MIP, get_descriptor
 
 __all__ = ["write_report", "ReportError"]

@@ -17,15 +17,13 @@ how each filter approximates it in texture space. The numbers come from
 from __future__ import annotations
 
 import math
-import os
 from pathlib import Path
 
 import numpy as np
 
 from aliasing.atomic import atomic_path
 from aliasing.report.views_html import add_titles as _add_titles
-from aliasing.errors import AliasingError, MissingComponentError, ViewError
-from aliasing.filters import FilterOptions
+from aliasing.errors import MissingComponentError, ViewError
 from aliasing.pixel_footprints import (COLOUR_BY, Footprint, _check_colour_by, _check_pixels, _fragments, colour_values, footprint,
                                        pixel_footprint, pixel_footprints)
 from aliasing.raster.projective import projective_maps

@@ -19,7 +19,6 @@ from __future__ import annotations
 import dataclasses
 import fcntl
 import json
-import math
 import os
 import sys
 import threading
@@ -37,7 +36,7 @@ from aliasing.atomic import atomic_path, stale_temporaries, write_atomic
 if TYPE_CHECKING:
     import pandas
 
-from aliasing.errors import AliasingError, ResultsError, SchedulerError, StudyError
+from aliasing.errors import ResultsError, SchedulerError, StudyError
 from aliasing.filters.registry import plugin_modules
 from aliasing.jit import compile_log
 from aliasing.study.cells import cell_key, run_scenario
