@@ -62,14 +62,23 @@ def _mini_fragments(study):
 
 def prepare(study) -> None:
     """Step 1, in the parent: compile the kernels every method shares (the rasterizer with the
-    cells' options, the pyramid and table builds, the parallel drivers' helpers)."""
+    cells' options, the pyramid build, the parallel drivers' helpers, and the renderer's default
+    gather -> sample -> scatter path that every filter without a fused pass goes through)."""
+    import numpy as np
+
     from aliasing.jit import n_chunks
+    from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
 
     compile_log()
     _, _, (scene, frags, _plan) = _mini_fragments(study)
     tex = scene.textures["checker"]
     tex.mip(True).packed(1)  # builds level 1: the 2x2 box kernel
     n_chunks(1)
+    idx = frags.pixel_indices()
+    image = np.zeros(frags.shape + (3,))
+    fill_uncovered(image, frags.mask, np.zeros(3))
+    scatter_rows(image, idx, gather_rows(frags.uv, idx)[:, [0, 1, 1]].copy())
+    frags.texel_jacobian(tex.width, tex.height)
 
 
 def compile_unit(study, names) -> tuple[list[str], float]:
