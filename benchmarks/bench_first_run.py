@@ -40,10 +40,59 @@ def main_job(results: Path, cache: Path) -> float:
     return dt
 
 
+UNIT = r"""
+import json, sys
+from aliasing.jit import compile_log
+from aliasing.study import warmup
+from aliasing.study.spec import load_study
+study = load_study(sys.argv[1])
+log = compile_log()
+if sys.argv[2] == "prepare":
+    warmup.prepare(study)
+else:
+    warmup.compile_unit(study, tuple(sys.argv[2].split(",")))
+print(json.dumps([c for c in log.compiled if c.startswith("aliasing.")]))
+"""
+
+
+def isolated_units(study_path: Path) -> None:
+    """Each compile group alone, on a copy of the cache the parent's step left: a kernel two
+    groups both compile (shared, but not compiled by the parent) shows up in both, whatever
+    the order the pool would have run them in."""
+    import shutil
+
+    from aliasing.study import warmup
+    from aliasing.study.spec import load_study
+
+    tmp = Path(tempfile.mkdtemp(prefix="first-run-units-"))
+    base = tmp / "prepared"
+
+    def run(what, cache):
+        env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
+        out = subprocess.run([sys.executable, "-c", UNIT, str(study_path), what], capture_output=True, text=True, env=env)
+        if out.returncode != 0:
+            sys.exit(f"{what} failed: {out.stderr[-2000:]}")
+        return json.loads(out.stdout.strip().splitlines()[-1])
+
+    run("prepare", base)
+    seen = collections.defaultdict(list)
+    for unit in warmup.units_for(load_study(study_path)):
+        cache = tmp / "-".join(unit)
+        shutil.copytree(base, cache)
+        for name in run(",".join(unit), cache):
+            seen[name].append("+".join(unit))
+    shared = {k: v for k, v in seen.items() if len(v) > 1}
+    print(f"compile groups in isolation: {len(seen)} kernels, {len(shared)} compiled by more than one group"
+          + "".join(f"\n  {k[:100]}: {', '.join(v)}" for k, v in shared.items()))
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=1, help="cold/warm pairs to time (default 1)")
+    ap.add_argument("--isolate", action="store_true", help="also compile each group alone and list kernels two groups share")
     args = ap.parse_args(argv)
+    if args.isolate:
+        isolated_units(ROOT / "studies" / "default.toml")
     for k in range(args.runs):
         tmp = Path(tempfile.mkdtemp(prefix="first-run-"))
         cache = tmp / "numba-cache"

@@ -47,7 +47,9 @@ def test_units_cover_each_method_once():
 
 def test_first_cell_of_a_fresh_worker_is_timed_like_the_same_cell_again(tmp_path):
     # A first run as a new user has it: a fresh process with an empty numba cache, two worker
-    # processes (each scenario's cells are a worker's first timed work). Run again warm, in this
+    # processes (each scenario's cells are a worker's first timed work). rip and sat share the
+    # renderer's gather/scatter path from different compile groups: a kernel both groups compiled
+    # (scatter_rows once was) shows up as compiled twice. Run again warm, in this
     # process, the same cells must record times of the same order. Before the compile step the
     # first run recorded 9 s of compilation as the reference's time of a 10-90 ms frame.
     study_file = tmp_path / "s.toml"
@@ -82,6 +84,10 @@ resolution = [64]
 
 [[filters]]
 name = "point"
+[[filters]]
+name = "rip"
+[[filters]]
+name = "sat"
 [[filters]]
 name = "reference"
 
