@@ -282,6 +282,12 @@ def main(argv=None) -> int:
     except AliasingError as e:
         print(f"aliasing {args.command}: error: {_one_line(e)}", file=sys.stderr)
         return 2
+    except BrokenPipeError:  # the reader went away (`aliasing plan ... | head`): not an error
+        try:
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second complaint at exit
+        except (OSError, ValueError, AttributeError):
+            pass
+        return 0
     except OSError as e:  # a file system refusal no check foresaw (disk full, a path removed meanwhile)
         where = f" {e.filename!r}" if getattr(e, "filename", None) else ""
         print(f"aliasing {args.command}: error: cannot use{where}: {e.strerror or e}; check the path and its permissions", file=sys.stderr)

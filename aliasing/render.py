@@ -26,8 +26,12 @@ def check_method(name: str) -> str:
     """``name`` if it is a filter or "reference", else a FilterError listing the valid ones."""
     if name == "reference":
         return name
-    get_descriptor(name)
-    return name
+    if isinstance(name, str) and name in filter_names():
+        return name
+    from aliasing.errors import FilterError, suggest
+
+    valid = method_names()
+    raise FilterError(f"unknown filter {name!r}{suggest(name, valid) if isinstance(name, str) else ''}; valid: {', '.join(valid)}")
 
 
 @dataclass(frozen=True, eq=False)

@@ -201,3 +201,25 @@ filter = "{filter_name}"
     frame = render(_load(tmp_path, text))
     assert frame.mask.sum() > 500
     np.testing.assert_allclose(frame.image[frame.mask], c, rtol=0, atol=np.spacing(c))
+
+
+def test_render_suggests_the_reference_too(capsys):
+    assert main(["render", str(ROOT / "studies" / "oblique_plane.toml"), "--filter", "referense", "-o", "x.png"]) == 2
+    assert "did you mean 'reference'" in capsys.readouterr().err
+
+
+def test_a_reader_that_stops_early_is_not_an_error(monkeypatch, capsys):
+    # `aliasing plan SCENE | head -1`: the pipe is closed while the plan is printed
+    class ClosedPipe:
+        def write(self, text):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def flush(self):
+            raise BrokenPipeError(32, "Broken pipe")
+
+        def fileno(self):
+            raise ValueError("no file descriptor")
+
+    monkeypatch.setattr(sys, "stdout", ClosedPipe())
+    assert main(["plan", str(ROOT / "studies" / "oblique_plane.toml")]) == 0
+    assert "error" not in capsys.readouterr().err
