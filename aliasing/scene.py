@@ -41,9 +41,10 @@ import numpy as np
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing import limits
 from aliasing.errors import AliasingError, SceneError, suggest
-from aliasing.filters import FilterOptions, filter_names
+from aliasing.filters import FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
+from aliasing.render import method_names
 from aliasing.texture import Texture, checkerboard, read_texture
 from aliasing.texture.colour_space import ENCODINGS
 from aliasing.texture.wrap import WRAP_MODES
@@ -391,7 +392,7 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     except AliasingError as e:
         ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
     return RenderSettings(
-        filter=ctx.choice(t, "filter", "render", tuple(filter_names()) + ("reference",), "bilinear"),
+        filter=ctx.choice(t, "filter", "render", tuple(method_names()), "bilinear"),
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18), bound=limits.MAX_COLOUR),
         options=options,

@@ -12,8 +12,6 @@ import time
 import numpy as np
 
 from aliasing import __version__
-from aliasing.camera import Camera
-from aliasing.geometry import checker_plane
 from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
 from aliasing.raster import rasterize
 from aliasing.filters import get_descriptor
@@ -42,15 +40,14 @@ def cell_key(study, scenario: dict, fspec) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
-def _camera(scene, res, shift=(0.0, 0.0), distance=1.0):
-    cam = Camera(width=res, height=res, fov_y=scene["fov_y"], near=0.01, far=1000.0)
+def _shifted(cam, shift, distance):
+    """The scenario's camera under sub-pixel motion: the eye moved in its image plane so that the
+    plane centre (at ``distance``) moves by ``shift`` pixels."""
     if shift == (0.0, 0.0):
         return cam
-    # sub-pixel camera motion: move the eye in its image plane so the plane centre moves by shift px
     k = distance / cam.focal_px
     pos = np.asarray(cam.position) + k * (shift[0] * cam.right + shift[1] * cam.true_up)
-    return Camera(position=tuple(pos), target=tuple(np.asarray(cam.target) + pos), width=res, height=res,
-                  fov_y=scene["fov_y"], near=0.01, far=1000.0)
+    return dataclasses.replace(cam, position=tuple(pos), target=tuple(np.asarray(cam.target) + pos))
 
 
 def _storage(fname, tex, options) -> int:
@@ -142,8 +139,6 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes loading a kernel;
     a compilation during the one-shot reference timing is caught and timed again.
     """
-    sc = study.scene
-    res = scenario["resolution"]
     scene, frags, plan = scenario_fragments(study, scenario, full=full)
     cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
     raster_kw = _raster_kw(plan, scenario)
@@ -173,13 +168,9 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     moving = None
     if plan.on("temporal"):
         moving = []
-        for s in shifts:
-            c2 = _camera(sc, res, s, scenario["distance"])
-            mesh2 = checker_plane(cam, size=sc["plane_size"], repeats=sc["repeats"], distance=scenario["distance"],
-                                  obliquity=scenario["obliquity"], rotation=scenario["rotation"],
-                                  subdivisions=scenario.get("subdivisions", 1))
-            f2 = rasterize([mesh2], c2, **raster_kw)  # (the same interpolation as the frame)
-            moved = dataclasses.replace(scene, camera=c2, objects=[dataclasses.replace(scene.objects[0], mesh=mesh2)])
+        for s in shifts:  # the same plane seen from the moving eye
+            moved = dataclasses.replace(scene, camera=_shifted(cam, s, scenario["distance"]))
+            f2 = rasterize(meshes, moved.camera, **raster_kw)  # (the same interpolation as the frame)
             moving.append((moved, f2, _frame(moved, None, f2).image))
         common = np.logical_and.reduce([mv[1].mask for mv in moving])
     rows = []
