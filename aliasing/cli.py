@@ -144,6 +144,7 @@ def _mappings(args) -> int:
 
 
 def _view(args) -> int:
+    from aliasing.pixel_footprints import colour_title
     from aliasing.report.views import FootprintViews
     from aliasing.scene import load_scene
 
@@ -174,8 +175,9 @@ def _view(args) -> int:
     if not off and not os.environ.get("DISPLAY"):
         raise AliasingError("no display for an interactive window: use --screenshot OUT.png or --html OUT.html")
     def report(fp):
-        print(f"selected pixel {fp.col},{fp.row}: trilinear LOD {fp.lod:.2f}, RIP levels ({fp.lod_uv[0]:.2f}, {fp.lod_uv[1]:.2f}), "
-              f"anisotropy {fp.anisotropy:.2f}, {len(fp.probes)} aniso probes", file=sys.stderr, flush=True)
+        shapes = "; ".join(f"{name}: {shape.caption}" for name, shape in fp.shapes.items())
+        print(f"selected pixel {fp.col},{fp.row}: {colour_title('lod')} {fp.lod:.2f}, anisotropy {fp.anisotropy:.2f}; {shapes}",
+              file=sys.stderr, flush=True)
 
     views = FootprintViews(scene, pixels, grid=args.grid, colour_by=args.colour_by, off_screen=off, window_size=size,
                            on_select=None if off else report)

@@ -14,17 +14,20 @@ itself, and the views draw all of them; each quantity is defined here and nowher
 - `box_extents`: the sides of the footprint's axis-aligned bounding box, |du/dx| + |du/dy| and
   |dv/dx| + |dv/dy| (RIP's per-axis scales, SAT's rectangle);
 - `global_triangles`: each covered pixel's triangle as an index into the concatenated triangles of
-  all objects (`aliasing.raster.projective.projective_maps`' order).
+  all objects (`aliasing.raster.projective.projective_maps`' order);
+- `FootprintShape`: what one filter makes of one pixel's footprint, in base-level texels, as the
+  3D views draw it (a filter's descriptor returns it from ``view``; the views know no filter).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, field
 
 import numpy as np
 from numba import njit, prange
 
-__all__ = ["apply_map", "texel_jacobian", "sigma_max", "singular_values", "singular_values_of", "box_extents", "global_triangles"]
+__all__ = ["FootprintShape", "CURVE_STYLES", "POINT_STYLES", "UNIT_SQUARE", "apply_map", "texel_jacobian", "sigma_max", "singular_values", "singular_values_of", "box_extents", "global_triangles"]
 
 
 @njit(cache=True, inline="always")
@@ -89,3 +92,48 @@ def global_triangles(mask, object_id, triangle_id, offsets) -> np.ndarray:
     """(H, W) index of each covered pixel's triangle among all objects' triangles (``offsets``:
     each object's first, `aliasing.raster.projective.object_offsets`); 0 where uncovered."""
     return np.where(mask, np.asarray(offsets)[np.maximum(object_id, 0)] + triangle_id, 0)
+
+
+#: The corners of the unit square centred on the origin, counter-clockwise from (-1/2, -1/2).
+UNIT_SQUARE = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
+#: How a `FootprintShape` curve is drawn: ``region`` the area the filter averages (a level's
+#: square, a RIP rectangle), ``probe`` one of several sub-lookups, ``ellipse`` / ``ellipse_next``
+#: a weighting ellipse at the first / the second level it reads.
+CURVE_STYLES = ("region", "probe", "ellipse", "ellipse_next")
+#: How its points are drawn: ``probe`` positions of lookups, ``weighted`` texels coloured by weight.
+POINT_STYLES = ("probe", "weighted")
+
+
+@dataclass(frozen=True, eq=False)
+class FootprintShape:
+    """One filter's approximation of one pixel's footprint, in base-level texel coordinates
+    (u W, v H), for drawing: closed ``curves`` ((K, 2) points, a style of `CURVE_STYLES`),
+    ``points`` (M, 2) drawn by ``point_style`` (with ``weights`` (M,) for ``weighted``), the
+    texel grid to draw beneath (``grid``: the finest (level_u, level_v) worth showing, of the
+    ``pyramid`` "mip" or "rip"), a ``title`` and a ``caption`` with its numbers, and ``values``:
+    those numbers by name (levels, counts) for text output and tests."""
+
+    title: str
+    caption: str
+    curves: tuple = ()
+    points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    point_style: str = "probe"
+    weights: np.ndarray | None = None
+    extent_points: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    grid: tuple = (0, 0)
+    pyramid: str = "mip"
+    values: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        for _, style in self.curves:
+            if style not in CURVE_STYLES:
+                raise ValueError(f"FootprintShape curve style must be one of {CURVE_STYLES}, got {style!r}")
+        if self.point_style not in POINT_STYLES:
+            raise ValueError(f"FootprintShape point_style must be one of {POINT_STYLES}, got {self.point_style!r}")
+        if self.pyramid not in ("mip", "rip"):
+            raise ValueError(f"FootprintShape pyramid must be 'mip' or 'rip', got {self.pyramid!r}")
+
+    def bounds_points(self) -> np.ndarray:
+        """Every point the panel must keep in view: the curves', the points and ``extent_points``."""
+        return np.vstack([np.zeros((0, 2))] + [np.asarray(c, float) for c, _ in self.curves]
+                         + [np.asarray(self.points, float).reshape(-1, 2), np.asarray(self.extent_points, float).reshape(-1, 2)])

@@ -5,10 +5,11 @@
   surface (the plane of each pixel-centre triangle): four world-space corners (a quadrilateral
   under perspective) and their (u, v), through the same projective map the rasterizer and the
   reference use (`aliasing.footprint.apply_map`, `aliasing.raster.projective`).
-- `footprint`: one pixel's footprint and what every filter makes of it, from the filters' own
-  code: trilinear and RIP levels and the aniso probes from their diagnostics, the EWA texels and
-  weights from `aliasing.filters.ewa.weights`.
-- `colour_values`: per pixel the trilinear LOD or log2 of the anisotropy, for colouring.
+- `footprint`: one pixel's footprint and what every filter makes of it: each registered filter
+  with a ``view`` in its descriptor returns its `aliasing.footprint.FootprintShape` from its own
+  code (nothing here names a filter).
+- `colour_values`: per pixel the MIP level of detail (the rule `aliasing.filters.lod` states, as
+  the default MIP filter uses it) or log2 of the footprint's anisotropy, for colouring.
 """
 
 from __future__ import annotations
@@ -19,17 +20,25 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from aliasing.errors import ViewError
-from aliasing.filters import FilterOptions, get_filter
-from aliasing.filters.aniso import probe_offset, probe_setup
-from aliasing.filters.ewa import weights as ewa_weights
-from aliasing.filters.lod import LOD_RULE_CODES
-from aliasing.footprint import global_triangles
+from aliasing.filters import DEFAULT_MIP, FilterOptions, descriptors
+from aliasing.filters.lod import anisotropy, lod
+from aliasing.footprint import FootprintShape, global_triangles
 from aliasing.raster import rasterize
 from aliasing.raster.projective import object_offsets, projective_maps
 
-__all__ = ["pixel_footprints", "pixel_footprint", "footprint", "Footprint", "colour_values", "COLOUR_BY"]
+__all__ = ["pixel_footprints", "pixel_footprint", "footprint", "Footprint", "colour_values", "COLOUR_BY", "colour_title", "view_filters"]
 
 COLOUR_BY = ("lod", "anisotropy")
+
+
+def colour_title(colour_by: str) -> str:
+    """The name of a `COLOUR_BY` quantity in titles and colour bars."""
+    return f"{DEFAULT_MIP} LOD" if colour_by == "lod" else "log2 anisotropy"
+
+
+def view_filters() -> list:
+    """The registered filters that draw a footprint panel (a ``view`` in their descriptor), in order."""
+    return [d for d in descriptors().values() if d.view is not None]
 
 
 def _fragments(scene):
@@ -96,10 +105,10 @@ def _only(shape, col, row):
 class Footprint:
     """One pixel's footprint and each filter's approximation of it, in base-level texels.
 
-    ``centre`` is the pixel-centre lookup (u W, v H); ``quad`` the exact footprint's corners;
-    ``jacobian`` J (texels per pixel); ``lod`` the trilinear level, ``lod_uv`` the RIP levels,
-    ``aniso`` the probes (count, level, positions, major axis), ``ewa`` the texels and weights
-    `aliasing.filters.ewa.weights` returns, ``ewa_lod`` its level.
+    ``centre`` is the pixel-centre lookup (u W, v H); ``corners`` the footprint's world corners,
+    ``quad`` its exact corners in texels; ``jacobian`` J (texels per pixel); ``lod`` the MIP level
+    of detail (`aliasing.filters.lod`, clamped to the pyramid) and ``anisotropy`` P_max / P_min;
+    ``shapes`` each viewing filter's `FootprintShape` by filter name.
     """
 
     col: int
@@ -110,21 +119,22 @@ class Footprint:
     quad: np.ndarray
     jacobian: np.ndarray
     lod: float
-    lod_uv: tuple
     anisotropy: float
-    probes: np.ndarray
-    probe_lod: float
-    probe_axis: np.ndarray
-    ewa: list
-    ewa_lod: float
+    shapes: dict
     options: FilterOptions = field(default_factory=FilterOptions)
 
     def colour_value(self, colour_by: str) -> float:
         return self.lod if colour_by == "lod" else math.log2(max(self.anisotropy, 1.0))
 
 
+def _lod_values(tex, jac, options, colour_by):
+    if colour_by == "lod":
+        return np.minimum(lod(jac, options), tex.mip(options.linear_light).n_levels - 1)
+    return np.log2(np.clip(anisotropy(jac, options), 1.0, 1e6))
+
+
 def footprint(scene, col: int, row: int, frags=None, options=None, maps=None) -> Footprint:
-    """The `Footprint` of pixel (col, row), with each filter's numbers from the filter itself
+    """The `Footprint` of pixel (col, row), with each filter's shape from the filter itself
     (``frags`` and ``maps``, the projective maps, are computed when not given)."""
     options = options or scene.render.options
     if frags is None:
@@ -134,22 +144,18 @@ def footprint(scene, col: int, row: int, frags=None, options=None, maps=None) ->
     w, h = tex.width, tex.height
     j = frags.texel_jacobian(w, h, where=_only(frags.mask.shape, col, row))
     uv = frags.uv[row, col][None].astype(np.float64)
-    d = {}
-    for name in ("trilinear", "rip", "aniso", "ewa"):
-        d[name] = {}
-        get_filter(name)(tex, uv, j, options=options, diagnostics=d[name])
-    jj = j[0]
-    n, _, _, ax, ay = probe_setup(jj[0, 0], jj[0, 1], jj[1, 0], jj[1, 1], LOD_RULE_CODES[options.lod_rule], options.max_aniso)
-    c = uv[0] * [w, h]
-    probes = np.array([c + probe_offset(k, n) * np.array([ax, ay]) for k in range(n)])
-    return Footprint(col, row, tex, c, corners, uvc * [w, h], jj, float(d["trilinear"]["lod"][0]),
-                     (float(d["rip"]["lod_u"][0]), float(d["rip"]["lod_v"][0])), float(d["aniso"]["anisotropy"][0]), probes,
-                     float(d["aniso"]["lod"][0]), np.array([ax, ay]), ewa_weights(tex, uv, j, options=options),
-                     float(d["ewa"]["lod"][0]), options)
+    shapes = {}
+    for desc in view_filters():
+        shape = desc.view(tex, uv, j, options)
+        if not isinstance(shape, FootprintShape):
+            raise ViewError(f"filter {desc.name!r}: view() must return an aliasing.footprint.FootprintShape, got {type(shape).__name__}")
+        shapes[desc.name] = shape
+    return Footprint(col, row, tex, uv[0] * [w, h], corners, uvc * [w, h], j[0], float(_lod_values(tex, j, options, "lod")[0]),
+                     float(anisotropy(j, options)[0]), shapes, options)
 
 
 def colour_values(scene, frags, pixels, colour_by: str, options=None) -> np.ndarray:
-    """Per pixel: the trilinear LOD (``"lod"``) or log2 of the footprint's anisotropy."""
+    """Per pixel: the MIP level of detail (``"lod"``) or log2 of the footprint's anisotropy."""
     _check_colour_by(colour_by)
     options = options or scene.render.options
     pix = np.asarray(pixels, dtype=np.int64).reshape(-1, 2)
@@ -161,10 +167,7 @@ def colour_values(scene, frags, pixels, colour_by: str, options=None) -> np.ndar
         where = np.zeros(frags.mask.shape, bool)
         where[pix[sel, 1], pix[sel, 0]] = True
         jac = frags.texel_jacobian(tex.width, tex.height, where=where)
-        uv = frags.uv[where]
-        d = {}
-        get_filter("trilinear" if colour_by == "lod" else "aniso")(tex, uv, jac, options=options, diagnostics=d)
-        v = d["lod"] if colour_by == "lod" else np.log2(np.clip(d["anisotropy"], 1.0, 1e6))
+        v = _lod_values(tex, jac, options, colour_by)
         # the Jacobians come in the mask's row-major order, one per distinct pixel: map back
         flat = pix[sel, 1] * frags.mask.shape[1] + pix[sel, 0]
         uniq = np.unique(flat)

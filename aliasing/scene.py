@@ -41,7 +41,7 @@ import numpy as np
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing import limits
 from aliasing.errors import AliasingError, SceneError, suggest
-from aliasing.filters import FilterOptions
+from aliasing.filters import DEFAULT_FILTER, FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
 from aliasing.render import method_names
@@ -58,7 +58,7 @@ OBJECT_TYPES = ("checker_plane", "grid", "plane", "mesh", "cylinder", "sphere", 
 class RenderSettings:
     """How a scene is shaded: filter name and options, uv interpolation, background colour."""
 
-    filter: str = "bilinear"
+    filter: str = DEFAULT_FILTER
     interpolation: str = "perspective"
     background: tuple = (0.18, 0.18, 0.18)
     options: FilterOptions = field(default_factory=FilterOptions)
@@ -392,7 +392,7 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     except AliasingError as e:
         ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
     return RenderSettings(
-        filter=ctx.choice(t, "filter", "render", tuple(method_names()), "bilinear"),
+        filter=ctx.choice(t, "filter", "render", tuple(method_names()), DEFAULT_FILTER),
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18), bound=limits.MAX_COLOUR),
         options=options,

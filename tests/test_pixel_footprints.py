@@ -57,16 +57,50 @@ def test_each_panel_shows_what_its_filter_computes(scene):
     rho = rho_of(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[opts.lod_rule], 1.0)
     assert fp.lod > 0 and 2.0 ** fp.lod == pytest.approx(rho, rel=1e-12)  # the MIP square's side is rho
     # RIP: per-axis extents are the footprint's bounding box
-    assert 2.0 ** fp.lod_uv[1] == pytest.approx(abs(j[1, 0]) + abs(j[1, 1]), rel=1e-12)
+    assert fp.lod == pytest.approx(fp.shapes["trilinear"].values["lod"], abs=1e-15)
+    lod_uv = fp.shapes["rip"].values["lod_uv"]
+    assert 2.0 ** lod_uv[1] == pytest.approx(abs(j[1, 0]) + abs(j[1, 1]), rel=1e-12)
     # aniso: ceil(P_max / P_min) probes, evenly along the major axis through the centre
     pmax, pmin = sorted(np.linalg.svd(j, compute_uv=False))[::-1]
-    assert len(fp.probes) == math.ceil(pmax / pmin - 1e-12)
-    np.testing.assert_allclose(fp.probes.mean(axis=0), fp.centre, atol=1e-9)
-    steps = np.diff(fp.probes, axis=0)
-    np.testing.assert_allclose(steps, np.broadcast_to(fp.probe_axis / len(fp.probes), steps.shape), atol=1e-9)
+    probes, axis = fp.shapes["aniso"].values["probes"], fp.shapes["aniso"].values["axis"]
+    assert len(probes) == math.ceil(pmax / pmin - 1e-12)
+    assert fp.anisotropy == pytest.approx(fp.shapes["aniso"].values["anisotropy"], rel=1e-15)
+    np.testing.assert_allclose(probes.mean(axis=0), fp.centre, atol=1e-9)
+    steps = np.diff(probes, axis=0)
+    np.testing.assert_allclose(steps, np.broadcast_to(axis / len(probes), steps.shape), atol=1e-9)
     # EWA: the weights the panel draws sum to one over the blended levels
-    assert sum(e["weight"].sum() for e in fp.ewa) == pytest.approx(1.0, abs=1e-12)
-    assert fp.ewa_lod == pytest.approx(fp.ewa[0]["level"] + (1 - fp.ewa[0]["weight"].sum()), abs=1e-12)
+    ewa = fp.shapes["ewa"]
+    entries = ewa.values["entries"]
+    assert ewa.weights.sum() == pytest.approx(1.0, abs=1e-12) and len(ewa.points) == len(ewa.weights)
+    assert ewa.values["lod"] == pytest.approx(entries[0]["level"] + (1 - entries[0]["weight"].sum()), abs=1e-12)
+
+
+def test_a_plugged_in_filter_gets_its_own_panel_numbers(scene):
+    """A filter registered with a ``view`` gets a shape in every footprint, in registration
+    order after the built-in ones; a view returning anything else is named in a clear error."""
+    from aliasing.errors import ViewError
+    from aliasing.filters import FilterDescriptor, register_filter, unregister_filter
+    from aliasing.filters.point import sample as point_sample
+    from aliasing.footprint import UNIT_SQUARE, FootprintShape
+    from aliasing.pixel_footprints import footprint
+
+    def view(texture, uv, jacobian, options):
+        c = np.asarray(uv)[0] * [texture.width, texture.height]
+        return FootprintShape("one texel", "the nearest texel", curves=((c + UNIT_SQUARE, "region"),))
+
+    register_filter(FilterDescriptor("one_texel", point_sample, view=view))
+    try:
+        fp = footprint(scene, 256, 300)
+        assert list(fp.shapes)[-1] == "one_texel" and list(fp.shapes)[:4] == ["trilinear", "rip", "aniso", "ewa"]
+        np.testing.assert_allclose(fp.shapes["one_texel"].bounds_points().mean(axis=0), fp.centre, atol=1e-12)
+    finally:
+        unregister_filter("one_texel")
+    register_filter(FilterDescriptor("bad_view", point_sample, view=lambda *a: "a square"))
+    try:
+        with pytest.raises(ViewError, match="bad_view.*FootprintShape"):
+            footprint(scene, 256, 300)
+    finally:
+        unregister_filter("bad_view")
 
 
 def test_the_numbers_need_no_vtk():

@@ -70,6 +70,29 @@ def test_image_thresholds_separate_noise_from_change(scene):
     assert pv.compare_images(_views(scene, options=FilterOptions(lod_bias=0.1)).plotter, str(cached)) > ERROR_VALUE
 
 
+def test_a_plugged_in_filter_gets_a_panel(scene):
+    """The texture panels come from the descriptors: a filter registered with a ``view`` adds a
+    panel with its title and curves, and the scene and close-up keep sharing the top row."""
+    from aliasing.filters import FilterDescriptor, register_filter, unregister_filter
+    from aliasing.filters.point import sample as point_sample
+    from aliasing.footprint import UNIT_SQUARE, FootprintShape
+
+    def view(texture, uv, jacobian, options):
+        c = __import__("numpy").asarray(uv)[0] * [texture.width, texture.height]
+        return FootprintShape("one texel: its square", "the nearest texel", curves=((c + UNIT_SQUARE, "region"),))
+
+    register_filter(FilterDescriptor("one_texel", point_sample, view=view))
+    try:
+        v = _views(scene)
+        assert v.plotter.shape == (2, 6)
+        titles = list(v._titles.values())
+        assert any(t.startswith("one texel: its square\nthe nearest texel") for t in titles)
+        assert sum(t.startswith(("trilinear:", "RIP:", "anisotropic:", "EWA:")) for t in titles) == 4
+        v.plotter.close()
+    finally:
+        unregister_filter("one_texel")
+
+
 def test_clicking_a_pixel_of_the_image_selects_it(scene):
     """Real picking through VTK's interactor (off screen): a click at the display position of
     image pixel (200, 400) selects that pixel and redraws the close-up and texture panels."""

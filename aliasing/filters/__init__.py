@@ -16,13 +16,15 @@ from aliasing.filters.options import FilterOptions
 from aliasing.filters.registry import descriptors, filter_names, get_descriptor, register_filter, unregister_filter
 
 __all__ = ["FilterDescriptor", "FilterOptions", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
-           "unregister_filter", "DEFAULT_MIP"]
+           "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER"]
 
 for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat):
     register_filter(_module.DESCRIPTOR, builtin=True)
 
 #: The MIP filter the report's perspective and linear-light figures use (the GPU default).
 DEFAULT_MIP = "trilinear"
+#: The filter a scene uses when it names none (and a study's scenario scene before a method is chosen).
+DEFAULT_FILTER = "bilinear"
 
 
 def get_filter(name: str):

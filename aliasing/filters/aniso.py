@@ -27,61 +27,14 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.footprint import singular_values
+from aliasing.footprint import FootprintShape, UNIT_SQUARE
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
-from aliasing.filters.lod import MAJOR, LOD_RULE_CODES, lambda_of
+from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, probe_offset, probe_setup
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample", "probe_setup", "probe_offset", "DESCRIPTOR"]
-
-
-@njit(cache=True, inline="always")
-def probe_setup(j00, j01, j10, j11, rule, max_aniso):
-    """(N, P_max, P_min, axis_u, axis_v): probe count, extents and the major axis in texels."""
-    if rule == MAJOR:
-        s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
-        if s == 0.0:
-            return 1, 0.0, 0.0, 0.0, 0.0
-        a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
-        # P_max, P_min: J's singular values, cancellation-free (aliasing.footprint); the major axis:
-        # the eigenvector of J^T J = [[p, r], [r, q]] for the eigenvalue l1 = (P_max / s)^2
-        pmax, pmin = singular_values(j00, j01, j10, j11)
-        p = a00 * a00 + a10 * a10
-        q = a01 * a01 + a11 * a11
-        r = a00 * a01 + a10 * a11
-        l1 = (pmax / s) * (pmax / s)
-        if abs(r) > 0.0:
-            vx, vy = l1 - q, r
-        elif p >= q:
-            vx, vy = 1.0, 0.0
-        else:
-            vx, vy = 0.0, 1.0
-        nv = math.hypot(vx, vy)
-        vx /= nv
-        vy /= nv
-        ax, ay = j00 * vx + j01 * vy, j10 * vx + j11 * vy
-    else:
-        px = math.hypot(j00, j10)
-        py = math.hypot(j01, j11)
-        if px >= py:
-            pmax, pmin, ax, ay = px, py, j00, j10
-        else:
-            pmax, pmin, ax, ay = py, px, j01, j11
-    if pmax == 0.0:
-        return 1, 0.0, 0.0, 0.0, 0.0
-    if pmin * max_aniso <= pmax:
-        n = np.int64(math.floor(max_aniso))
-    else:
-        n = np.int64(math.ceil(pmax / pmin - 1e-12))
-    return max(n, 1), pmax, pmin, ax, ay
-
-
-@njit(cache=True, inline="always")
-def probe_offset(p, n):
-    """Where probe p of n sits along the major axis, as a fraction of it: (p + 1/2) / n - 1/2."""
-    return (p + 0.5) / n - 0.5
 
 
 @njit(cache=True, parallel=True)
@@ -155,8 +108,26 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     return out
 
 
+def view(texture, uv, jacobian, options) -> FootprintShape:
+    """The N probes along the major axis, each a trilinear lookup standing for a square of side
+    2^lambda texels (the same `probe_setup` and `probe_offset` as the kernel)."""
+    options = options or FilterOptions()
+    d = {}
+    sample(texture, uv, jacobian, options=options, diagnostics=d)
+    j = np.asarray(jacobian, float).reshape(2, 2)
+    n, _, _, ax, ay = probe_setup(j[0, 0], j[0, 1], j[1, 0], j[1, 1], LOD_RULE_CODES[options.lod_rule], options.max_aniso)
+    centre = np.asarray(uv, float)[0] * [texture.width, texture.height]
+    probes = np.array([centre + probe_offset(k, n) * np.array([ax, ay]) for k in range(n)])
+    lam, ratio = float(d["lod"][0]), float(d["anisotropy"][0])
+    side = 2.0 ** lam
+    return FootprintShape("anisotropic: probes", f"{n} at level {lam:.2f}, anisotropy {ratio:.2f}",
+                          curves=tuple((p + UNIT_SQUARE * side, "probe") for p in probes[:64]), points=probes, point_style="probe",
+                          extent_points=np.vstack([probes + side / 2, probes - side / 2]), grid=(int(math.floor(lam)),) * 2,
+                          values={"lod": lam, "anisotropy": ratio, "probes": probes, "axis": np.array([ax, ay])})
+
+
 DESCRIPTOR = FilterDescriptor(
     "aniso", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=8.0, diagnostics=("lod", "anisotropy", "probes", "texels"),
     compile_cost=7.5, citation="EXT_texture_filter_anisotropic; Vulkan 1.3, section 16.5.6",
     summary="GPU-style: N = min(ceil(Pmax/Pmin), max_aniso) trilinear probes along the major axis",
-    maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")))
+    maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")), view=view)

@@ -56,6 +56,10 @@ class FilterDescriptor:
         group once, on one core, groups balanced by their cost in seconds (`aliasing.study.warmup`).
     summary : str
         One line for tables and ``--help``.
+    view : callable or None
+        ``view(texture, uv (1, 2), jacobian (1, 2, 2), options) -> aliasing.footprint.FootprintShape``:
+        what the filter makes of one pixel's footprint, from its own code, for the 3D views' texture
+        panels (one panel per filter that has it, in registration order).
     """
 
     name: str
@@ -71,6 +75,7 @@ class FilterDescriptor:
     compile_group: str = ""
     compile_cost: float = 5.0
     summary: str = ""
+    view: Callable | None = None
     module: str = field(default="", compare=False)
 
     def __post_init__(self):
@@ -80,8 +85,9 @@ class FilterDescriptor:
             raise FilterError(f"a filter's name must be an identifier other than 'reference', got {self.name!r}")
         if not callable(self.sample):
             raise FilterError(f"filter {self.name!r}: sample must be callable, got {self.sample!r}")
-        if self.shade is not None and not callable(self.shade):
-            raise FilterError(f"filter {self.name!r}: shade must be callable or None, got {self.shade!r}")
+        for key in ("shade", "view"):
+            if getattr(self, key) is not None and not callable(getattr(self, key)):
+                raise FilterError(f"filter {self.name!r}: {key} must be callable or None, got {getattr(self, key)!r}")
         reads = frozenset(self.reads)
         if not reads <= READS:
             raise FilterError(f"filter {self.name!r}: reads must be a subset of {sorted(READS)}, got {sorted(reads)}")

@@ -35,6 +35,7 @@ from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
+from aliasing.footprint import FootprintShape
 from aliasing.texture.wrap import wrap_index
 
 __all__ = ["sample", "weights", "ALPHA", "DESCRIPTOR"]
@@ -256,7 +257,44 @@ def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
     return out
 
 
+def contour(entry, width: int, height: int, n: int = 96) -> np.ndarray:
+    """The boundary r^2 = 1 of one level's ellipse (an entry of `weights`) in base-level texels of
+    a width x height texture: with Q = [[A, B/2], [B/2, C]] = L L^T, the points L^-T (cos a, sin a)
+    have r^2 = 1."""
+    ss, tt, a, b, c = entry["ellipse"]
+    lw, lh = entry["size"]
+    chol = np.linalg.cholesky(np.array([[a, b / 2], [b / 2, c]]))
+    ang = np.linspace(0, 2 * np.pi, n + 1)[:-1]
+    d = np.linalg.solve(chol.T, np.stack([np.cos(ang), np.sin(ang)]))
+    return np.stack([(ss + d[0] + 0.5) * width / lw, (tt + d[1] + 0.5) * height / lh], 1)
+
+
+def view(texture, uv, jacobian, options) -> FootprintShape:
+    """The ellipse at each level EWA reads and the texels inside it, coloured by weight (`weights`)."""
+    options = options or FilterOptions()
+    d = {}
+    sample(texture, uv, jacobian, options=options, diagnostics=d)
+    lam = float(d["lod"][0])
+    entries = weights(texture, uv, jacobian, options=options)
+    pts, wgt = np.zeros((0, 2)), np.zeros(0)
+    for entry in entries:
+        lw, lh = entry["size"]
+        sx, sy = texture.width / lw, texture.height / lh
+        pts = np.vstack([pts, np.stack([(entry["s"] + 0.5) * sx, (entry["t"] + 0.5) * sy], 1)])
+        wgt = np.concatenate([wgt, entry["weight"]])
+    curves = tuple((contour(entry, texture.width, texture.height), "ellipse" if k == 0 else "ellipse_next")
+                   for k, entry in enumerate(entries))
+    if len(entries) > 1:
+        caption = f"level {lam:.2f}, {len(wgt)} texels (2 levels)"
+    elif entries:
+        caption = f"level {lam:.2f}, {len(wgt)} texels"
+    else:
+        caption = f"level {lam:.2f}: coarsest level or degenerate axis, one texel"
+    return FootprintShape("EWA: ellipse and weights", caption, curves=curves, points=pts, point_style="weighted", weights=wgt,
+                          grid=((entries[0]["level"],) * 2 if entries else (0, 0)), values={"lod": lam, "entries": entries})
+
+
 DESCRIPTOR = FilterDescriptor(
     "ewa", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=20.0, diagnostics=("lod", "anisotropy", "texels"),
     compile_cost=11.0, citation="Heckbert 1989, section 3.5.8; pbrt-v4 MIPMap::EWA",
-    summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4")
+    summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4", view=view)

@@ -29,10 +29,10 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.footprint import sigma_max
+from aliasing.footprint import sigma_max, singular_values
 from aliasing.filters.options import LOD_RULES
 
-__all__ = ["lod", "rho_of", "lambda_of", "LOD_RULE_CODES"]
+__all__ = ["lod", "anisotropy", "rho_of", "lambda_of", "probe_setup", "probe_offset", "LOD_RULE_CODES"]
 
 LOD_RULE_CODES = {name: k for k, name in enumerate(LOD_RULES)}
 GL, MAJOR, VULKAN = LOD_RULE_CODES["gl"], LOD_RULE_CODES["major"], LOD_RULE_CODES["vulkan"]
@@ -83,4 +83,66 @@ def lod(jacobian: np.ndarray, options, *, isotropic: bool = True) -> np.ndarray:
     max_aniso = 1.0 if isotropic else options.max_aniso
     _lod(np.ascontiguousarray(jacobian, dtype=np.float64), LOD_RULE_CODES[options.lod_rule], max_aniso,
          options.lod_bias, options.min_lod, options.max_lod, out)
+    return out
+
+
+@njit(cache=True, inline="always")
+def probe_setup(j00, j01, j10, j11, rule, max_aniso):
+    """(N, P_max, P_min, axis_u, axis_v): probe count, extents and the major axis in texels."""
+    if rule == MAJOR:
+        s = max(max(abs(j00), abs(j01)), max(abs(j10), abs(j11)))
+        if s == 0.0:
+            return 1, 0.0, 0.0, 0.0, 0.0
+        a00, a01, a10, a11 = j00 / s, j01 / s, j10 / s, j11 / s
+        # P_max, P_min: J's singular values, cancellation-free (aliasing.footprint); the major axis:
+        # the eigenvector of J^T J = [[p, r], [r, q]] for the eigenvalue l1 = (P_max / s)^2
+        pmax, pmin = singular_values(j00, j01, j10, j11)
+        p = a00 * a00 + a10 * a10
+        q = a01 * a01 + a11 * a11
+        r = a00 * a01 + a10 * a11
+        l1 = (pmax / s) * (pmax / s)
+        if abs(r) > 0.0:
+            vx, vy = l1 - q, r
+        elif p >= q:
+            vx, vy = 1.0, 0.0
+        else:
+            vx, vy = 0.0, 1.0
+        nv = math.hypot(vx, vy)
+        vx /= nv
+        vy /= nv
+        ax, ay = j00 * vx + j01 * vy, j10 * vx + j11 * vy
+    else:
+        px = math.hypot(j00, j10)
+        py = math.hypot(j01, j11)
+        if px >= py:
+            pmax, pmin, ax, ay = px, py, j00, j10
+        else:
+            pmax, pmin, ax, ay = py, px, j01, j11
+    if pmax == 0.0:
+        return 1, 0.0, 0.0, 0.0, 0.0
+    if pmin * max_aniso <= pmax:
+        n = np.int64(math.floor(max_aniso))
+    else:
+        n = np.int64(math.ceil(pmax / pmin - 1e-12))
+    return max(n, 1), pmax, pmin, ax, ay
+
+
+@njit(cache=True, inline="always")
+def probe_offset(p, n):
+    """Where probe p of n sits along the major axis, as a fraction of it: (p + 1/2) / n - 1/2."""
+    return (p + 0.5) / n - 0.5
+
+
+@njit(cache=True, parallel=True)
+def _anisotropy(jac, rule, out):
+    for k in prange(jac.shape[0]):
+        _, pmax, pmin, _, _ = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, 1.0)
+        out[k] = pmax / pmin if pmin > 0.0 else (math.inf if pmax > 0.0 else 1.0)
+
+
+def anisotropy(jacobian: np.ndarray, options) -> np.ndarray:
+    """P_max / P_min per pixel (N,) under ``options.lod_rule`` (`probe_setup`'s extents; unclamped,
+    inf for a footprint collapsed to a line, 1 for a point)."""
+    out = np.empty(len(jacobian))
+    _anisotropy(np.ascontiguousarray(jacobian, dtype=np.float64), LOD_RULE_CODES[options.lod_rule], out)
     return out

@@ -25,12 +25,13 @@ References
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.footprint import box_extents
+from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
@@ -104,8 +105,19 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     return out
 
 
+def view(texture, uv, jacobian, options) -> FootprintShape:
+    """The rectangle 2^lambda_u x 2^lambda_v texels that RIP level (lambda_u, lambda_v) stands for."""
+    d = {}
+    sample(texture, uv, jacobian, options=options, diagnostics=d)
+    lu, lv = float(d["lod_u"][0]), float(d["lod_v"][0])
+    centre = np.asarray(uv, float)[0] * [texture.width, texture.height]
+    return FootprintShape("RIP: rectangle of levels", f"levels ({lu:.2f}, {lv:.2f})",
+                          curves=((centre + UNIT_SQUARE * [2.0 ** lu, 2.0 ** lv], "region"),),
+                          grid=(int(math.floor(lu)), int(math.floor(lv))), pyramid="rip", values={"lod_uv": (lu, lv)})
+
+
 DESCRIPTOR = FilterDescriptor(
     "rip", sample, reads=frozenset({"footprint", "rip"}), storage="4", cost=4.0, diagnostics=("lod_u", "lod_v", "texels"),
     compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
     summary="RIP map: per-axis levels from the footprint's bounding box, four levels blended",
-    maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")))
+    maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")), view=view)

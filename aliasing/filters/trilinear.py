@@ -16,10 +16,13 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from aliasing.filters._mip import sample_mip, shade_pixels_mip
 from aliasing.filters.descriptor import FilterDescriptor
+from aliasing.footprint import UNIT_SQUARE, FootprintShape
 
 __all__ = ["sample", "shade_pixels", "DESCRIPTOR"]
 
@@ -44,7 +47,19 @@ def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> b
     return shade_pixels_mip(texture, fragments, idx, image, options, nearest=False, diagnostics=diagnostics)
 
 
+def view(texture, uv, jacobian, options) -> FootprintShape:
+    """The square of side 2^lambda texels that level lambda's texels stand for, around the lookup."""
+    d = {}
+    sample(texture, uv, jacobian, options=options, diagnostics=d)
+    lam = float(d["lod"][0])
+    q = texture.mip(options.linear_light).n_levels - 1
+    il = int(math.floor(lam))
+    centre = np.asarray(uv, float)[0] * [texture.width, texture.height]
+    return FootprintShape("trilinear: square of a MIP level", f"level {lam:.2f} (blends {il} and {min(il + 1, q)})",
+                          curves=((centre + UNIT_SQUARE * 2.0 ** lam, "region"),), grid=(il, il), values={"lod": lam})
+
+
 DESCRIPTOR = FilterDescriptor(
     "trilinear", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=2.0, diagnostics=("lod", "texels"),
     shade=shade_pixels, compile_group="mip", compile_cost=12.0, citation="Williams 1983; OpenGL 4.6 core, section 8.14.3", summary="GL LINEAR_MIPMAP_LINEAR: two levels blended",
-    maps=((("lod", "trilinear LOD λ", "viridis"),)))
+    maps=((("lod", "trilinear LOD λ", "viridis"),)), view=view)

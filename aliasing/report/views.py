@@ -6,8 +6,10 @@ how each filter approximates it in texture space. The numbers come from
   it), the scene (camera, frustum, the chosen pixels' rays and footprints coloured by LOD or
   anisotropy) and a close-up of the surface around the selected footprint with its neighbours'
   footprints (the pixel lattice on the surface). Bottom row, in texel units of the level each
-  filter reads: the exact footprint with its Jacobian parallelogram and ellipse; the square a MIP
-  level stands for; the RIP rectangle; the anisotropic probes; the EWA ellipse with its weights.
+  filter reads: the exact footprint with its Jacobian parallelogram and ellipse, then one panel
+  per filter whose descriptor has a ``view`` (the built-in ones: the square a MIP level stands
+  for, the RIP rectangle, the anisotropic probes, the EWA ellipse with its weights), drawn from
+  the `aliasing.footprint.FootprintShape` it returns: this module names no filter.
   It renders on screen, off screen (`screenshot`) or to an interactive vtk.js page
   (`export_html`, through trame-pyvista), which the report embeds.
 - the report's views render in a child process (`aliasing.report.views_job`); the page's HTML
@@ -24,8 +26,9 @@ import numpy as np
 from aliasing.atomic import atomic_path
 from aliasing.report.views_html import add_titles as _add_titles
 from aliasing.errors import MissingComponentError, ViewError
-from aliasing.pixel_footprints import (COLOUR_BY, Footprint, _check_colour_by, _check_pixels, _fragments, colour_values, footprint,
-                                       pixel_footprint, pixel_footprints)
+from aliasing.footprint import UNIT_SQUARE
+from aliasing.pixel_footprints import (COLOUR_BY, Footprint, _check_colour_by, _check_pixels, _fragments, colour_title, colour_values,
+                                       footprint, pixel_footprint, pixel_footprints, view_filters)
 from aliasing.raster.projective import projective_maps
 from aliasing.texture.colour_space import encode
 from aliasing.texture.wrap import wrap_index
@@ -35,6 +38,9 @@ __all__ = ["pixel_footprints", "pixel_footprint", "footprint", "Footprint", "Foo
 # Okabe-Ito colours (as the report's figures)
 ORANGE, BLUE, GREEN, PINK, SKY, YELLOW = "#D55E00", "#0072B2", "#009E73", "#CC79A7", "#56B4E9", "#F0E442"
 MAX_GRID_CELLS = 96  # texel-grid cells per side in a texture panel; coarser levels are shown beyond
+#: How each `aliasing.footprint.CURVE_STYLES` / `POINT_STYLES` entry is drawn: (colour, line width / point size).
+CURVE_LOOK = {"region": (BLUE, 4), "probe": (SKY, 1), "ellipse": (GREEN, 3), "ellipse_next": (YELLOW, 2)}
+POINT_LOOK = {"probe": (PINK, 12), "weighted": ("viridis", 9)}
 
 
 def _pv():
@@ -103,17 +109,6 @@ def _title(pl, text, name, titles):
     return actor
 
 
-def _ewa_contour(fp: Footprint, entry, n: int = 96):
-    """The boundary r^2 = 1 of one EWA level's ellipse, in base-level texels: with the quadratic
-    form Q = [[A, B/2], [B/2, C]] = L L^T, the points L^-T (cos a, sin a) have r^2 = 1."""
-    ss, tt, a, b, c = entry["ellipse"]
-    lw, lh = entry["size"]
-    chol = np.linalg.cholesky(np.array([[a, b / 2], [b / 2, c]]))
-    ang = np.linspace(0, 2 * np.pi, n + 1)[:-1]
-    d = np.linalg.solve(chol.T, np.stack([np.cos(ang), np.sin(ang)]))
-    return np.stack([(ss + d[0] + 0.5) * fp.texture.width / lw, (tt + d[1] + 0.5) * fp.texture.height / lh], 1)
-
-
 def _grid_level(extent, base=0.0):
     """The coarsest level (at least ``base``) whose texels keep the grid within MAX_GRID_CELLS."""
     return max(int(math.floor(base)), int(math.ceil(math.log2(max(extent / MAX_GRID_CELLS, 1.0)))))
@@ -129,8 +124,7 @@ class FootprintViews:
     n and b (next and back through ``pixels``); then ``on_select(footprint)`` if given.
     """
 
-    TEXTURE_PANELS = ("footprint, J parallelogram, ellipse", "trilinear: square of a MIP level", "RIP: rectangle of levels",
-                      "anisotropic: probes", "EWA: ellipse and weights")
+    FOOTPRINT_PANEL = "footprint, J parallelogram, ellipse"
 
     def __init__(self, scene, pixels=(), *, grid: int = 0, colour_by: str = "lod", neighbours: int = 3, options=None,
                  off_screen: bool = False, window_size=(1800, 1000), image=None, on_select=None):
@@ -161,7 +155,14 @@ class FootprintViews:
         self.selected = None
         self._titles = {}  # viewport -> title text
         self._closeup_objects = False
-        pl = pv.Plotter(shape=(2, 5), groups=[(0, [1, 2]), (0, [3, 4])], off_screen=off_screen, window_size=window_size, border=False)
+        self.view_filters = [d.name for d in view_filters()]
+        # bottom row: the footprint, then one panel per viewing filter; top row: the image, then
+        # the scene and the close-up sharing the other columns
+        cols = max(1 + len(self.view_filters), 3)
+        half = cols // 2
+        self._closeup_col = half + 1
+        pl = pv.Plotter(shape=(2, cols), groups=[(0, list(range(1, half + 1))), (0, list(range(half + 1, cols)))],
+                        off_screen=off_screen, window_size=window_size, border=False)
         self.plotter = pl
         self._draw_image()
         self._draw_scene()
@@ -259,11 +260,11 @@ class FootprintViews:
         self._scene_clim = clim
 
     def _bar_title(self):
-        return "trilinear LOD" if self.colour_by == "lod" else "log2 anisotropy"
+        return colour_title(self.colour_by)
 
     def _draw_closeup(self, fp: Footprint):
         pv, pl, cam = self.pv, self.plotter, self.scene.camera
-        pl.subplot(0, 3)
+        pl.subplot(0, self._closeup_col)
         if not self._closeup_objects:
             self._draw_objects()
             self._closeup_objects = True
@@ -302,72 +303,49 @@ class FootprintViews:
         pv, pl = self.pv, self.plotter
         c, j = fp.centre, fp.jacobian
         ex, ey = j[:, 0], j[:, 1]
-        para = c + np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]]) @ np.stack([ex, ey])
+        para = c + UNIT_SQUARE @ np.stack([ex, ey])
         ang = np.linspace(0, 2 * np.pi, 97)[:-1]
         ellipse = c + 0.5 * (np.outer(np.cos(ang), ex) + np.outer(np.sin(ang), ey))
-        unit = np.array([[-0.5, -0.5], [0.5, -0.5], [0.5, 0.5], [-0.5, 0.5]])
-        square = c + unit * 2.0 ** fp.lod
-        rect = c + unit * [2.0 ** fp.lod_uv[0], 2.0 ** fp.lod_uv[1]]
-        probe_side = 2.0 ** fp.probe_lod
-        ewa_pts, ewa_w, ewa_curves, ewa_level = np.zeros((0, 2)), np.zeros(0), [], 0
-        for entry in fp.ewa:
-            lw, lh = fp.texture.mip(fp.options.linear_light).size(entry["level"])
-            sx, sy = fp.texture.width / lw, fp.texture.height / lh
-            ewa_pts = np.vstack([ewa_pts, np.stack([(entry["s"] + 0.5) * sx, (entry["t"] + 0.5) * sy], 1)])
-            ewa_w = np.concatenate([ewa_w, entry["weight"]])
-        if fp.ewa:
-            ewa_level = fp.ewa[0]["level"]
-            ewa_curves = [(_ewa_contour(fp, entry), GREEN if k == 0 else YELLOW, 3 if k == 0 else 2) for k, entry in enumerate(fp.ewa)]
-        stack = [fp.quad, para, square, rect, fp.probes + probe_side / 2, fp.probes - probe_side / 2] + [cv[0] for cv in ewa_curves]
-        if len(ewa_pts):
-            stack.append(ewa_pts)
-        pts = np.vstack(stack)
+        shapes = [fp.shapes[name] for name in self.view_filters]
+        pts = np.vstack([fp.quad, para] + [s.bounds_points() for s in shapes])
         extent = max(float(np.ptp(pts, axis=0).max()), 4.0) * 0.6
         lo, hi = c - extent, c + extent
-        il = int(math.floor(fp.lod))
-        lu, lv = (int(math.floor(x)) for x in fp.lod_uv)
         base = _grid_level(2 * extent)
-        mip_level = max(_grid_level(2 * extent), il)
-        grids = [(base, base), (mip_level, mip_level),
-                 (max(lu, base), max(lv, base)),
-                 (max(int(math.floor(fp.probe_lod)), base),) * 2, (max(ewa_level, base),) * 2]
-        q = fp.texture.mip(fp.options.linear_light).n_levels - 1
+        mip = fp.texture.mip(fp.options.linear_light)
         rip = fp.texture.rip(fp.options.linear_light)
-        grids = [(min(a, rip.n_levels_u - 1), min(b, rip.n_levels_v - 1)) if k == 2 else (min(a, q), min(b, q))
-                 for k, (a, b) in enumerate(grids)]
-        titles = [f"{self.TEXTURE_PANELS[0]}\nJ columns {np.hypot(*ex):.2f} and {np.hypot(*ey):.2f} texels",
-                  f"{self.TEXTURE_PANELS[1]}\nlevel {fp.lod:.2f} (blends {il} and {min(il + 1, q)})",
-                  f"{self.TEXTURE_PANELS[2]}\nlevels ({fp.lod_uv[0]:.2f}, {fp.lod_uv[1]:.2f})",
-                  f"{self.TEXTURE_PANELS[3]}\n{len(fp.probes)} at level {fp.probe_lod:.2f}, anisotropy {fp.anisotropy:.2f}",
-                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}, {len(ewa_w)} texels (2 levels)" if len(fp.ewa) > 1 else
-                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}, {len(ewa_w)} texels" if fp.ewa else
-                  f"{self.TEXTURE_PANELS[4]}\nlevel {fp.ewa_lod:.2f}: coarsest level or degenerate axis, one texel"]
-        for k in range(5):
+
+        def grid_of(shape):  # the shape's level, at least coarse enough for the panel, within its pyramid
+            a, b = max(shape.grid[0], base), max(shape.grid[1], base)
+            if shape.pyramid == "rip":
+                return min(a, rip.n_levels_u - 1), min(b, rip.n_levels_v - 1)
+            return min(a, mip.n_levels - 1), min(b, mip.n_levels - 1)
+
+        q = mip.n_levels - 1
+        panels = [(f"{self.FOOTPRINT_PANEL}\nJ columns {np.hypot(*ex):.2f} and {np.hypot(*ey):.2f} texels", (min(base, q),) * 2,
+                   [(fp.quad, ORANGE, 4), (para, BLUE, 2), (ellipse, GREEN, 2)], None)]
+        for shape in shapes:
+            panels.append((f"{shape.title}\n{shape.caption}", grid_of(shape),
+                           [(fp.quad, ORANGE, 2)] + [(cpts, *CURVE_LOOK[style]) for cpts, style in shape.curves], shape))
+        for k, (title, grid, curves, shape) in enumerate(panels):
             pl.subplot(1, k)
-            g = _level_grid(pv, fp, grids[k], lo, hi)
+            g = _level_grid(pv, fp, grid, lo, hi)
             pl.add_mesh(g, scalars="texel", cmap="gray", clim=(0, 1), show_edges=True, edge_color="#9a9a9a", show_scalar_bar=False,
                         opacity=0.55, name="grid", pickable=False, lighting=False)
-            curves = {0: [(fp.quad, ORANGE, 4), (para, BLUE, 2), (ellipse, GREEN, 2)],
-                      1: [(fp.quad, ORANGE, 2), (square, BLUE, 4)],
-                      2: [(fp.quad, ORANGE, 2), (rect, BLUE, 4)],
-                      3: [(fp.quad, ORANGE, 2)] + [(p + unit * probe_side, SKY, 1) for p in fp.probes[:64]],
-                      4: [(fp.quad, ORANGE, 2)] + ewa_curves}[k]
             for i in range(80):
                 pl.renderer.remove_actor(f"curve{i}")
             for i, (cpts, colour, width) in enumerate(curves):
                 pl.add_mesh(_polyline(pv, cpts, z=-0.02), color=colour, line_width=width, name=f"curve{i}", pickable=False)
-            if k == 3:
-                pl.add_mesh(pv.PolyData(np.column_stack([fp.probes, np.full(len(fp.probes), -0.03)])), color=PINK, point_size=12,
-                            render_points_as_spheres=True, name="probes", pickable=False)
-            if k == 4:
-                if len(ewa_w):
-                    ew = pv.PolyData(np.column_stack([ewa_pts, np.full(len(ewa_pts), -0.03)]))
-                    ew.point_data["weight"] = ewa_w
-                    pl.add_mesh(ew, scalars="weight", cmap="viridis", point_size=9, render_points_as_spheres=True, show_scalar_bar=False,
-                                name="ewa", pickable=False)
+            pl.renderer.remove_actor("points")
+            if shape is not None and len(shape.points):
+                look, size = POINT_LOOK[shape.point_style]
+                cloud = pv.PolyData(np.column_stack([shape.points, np.full(len(shape.points), -0.03)]))
+                if shape.point_style == "weighted":
+                    cloud.point_data["weight"] = np.asarray(shape.weights, float)
+                    pl.add_mesh(cloud, scalars="weight", cmap=look, point_size=size, render_points_as_spheres=True, show_scalar_bar=False,
+                                name="points", pickable=False)
                 else:
-                    pl.renderer.remove_actor("ewa")
-            _title(pl, titles[k] + f"\n(texel grid: level {grids[k][0] if grids[k][0] == grids[k][1] else grids[k]})", "title", self._titles)
+                    pl.add_mesh(cloud, color=look, point_size=size, render_points_as_spheres=True, name="points", pickable=False)
+            _title(pl, title + f"\n(texel grid: level {grid[0] if grid[0] == grid[1] else grid})", "title", self._titles)
             pl.enable_parallel_projection()
             pl.camera.up = (0, -1, 0)  # seen from -z with v (rows) downwards, like the image; u to the right
             pl.camera.focal_point = (c[0], c[1], 0.0)

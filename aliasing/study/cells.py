@@ -14,7 +14,7 @@ import numpy as np
 from aliasing import __version__
 from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
 from aliasing.raster import rasterize
-from aliasing.filters import get_descriptor
+from aliasing.filters import DEFAULT_FILTER, get_descriptor
 from aliasing.jit import compile_log
 from aliasing.render import render
 
@@ -75,7 +75,7 @@ def scenario_data(scene: dict, scenario: dict, *, resolution: int | None = None,
             "objects": [{"type": "checker_plane", "texture": "checker", "size": float(scene["plane_size"]), "repeats": float(scene["repeats"]),
                          "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
                          "rotation": float(scenario.get("rotation", 0.0)), "subdivisions": int(scenario.get("subdivisions", 1))}],
-            "render": {"filter": "bilinear", "interpolation": scenario.get("interpolation", "perspective"), "background": list(background)}}
+            "render": {"filter": DEFAULT_FILTER, "interpolation": scenario.get("interpolation", "perspective"), "background": list(background)}}
 
 
 def scenario_scene(study, scenario: dict, **kw):
