@@ -58,10 +58,13 @@ def test_cube_seamless_edges_are_continuous_and_cut_edges_are_reported():
                                          ("cube", mappings.cube(4, 2.0))])
 @pytest.mark.parametrize("method", mappings.PROXY_METHODS)
 def test_each_proxy_method_is_the_identity_when_the_target_is_the_proxy(proxy, mesh, method):
-    got = mappings.proxy_uv(mesh, proxy, method, radius=1.0, height=2.0).uv
-    # compare as points on the texture's torus (u = 0 and u = 1 are the same seam), away from the
-    # poles and cube edges where several faces/columns meet at one position
-    p = mesh.positions
+    out = mappings.proxy_uv(mesh, proxy, method, radius=1.0, height=2.0)
+    # corner by corner (the seams' duplicated vertices come after the target's), as points on the
+    # texture's torus (u = 0 and u = 1 are the same seam), away from the poles and cube edges where
+    # several faces/columns meet at one position
+    np.testing.assert_array_equal(out.positions[out.triangles], mesh.positions[mesh.triangles])
+    got = out.uv[out.triangles].reshape(-1, 2)
+    p = mesh.positions[mesh.triangles].reshape(-1, 3)
     if proxy == "sphere":
         keep = np.abs(p[:, 1]) < 0.999
     elif proxy == "cube":
@@ -70,15 +73,40 @@ def test_each_proxy_method_is_the_identity_when_the_target_is_the_proxy(proxy, m
         keep = np.ones(len(p), bool)
     if method == "target_normal" and proxy == "cube":
         keep &= np.sort(np.abs(p), axis=1)[:, 1] < 0.75  # vertex normals bend near the edges
-    d = np.abs(got[keep] - mesh.uv[keep])
+    d = np.abs(got[keep] - mesh.uv[mesh.triangles].reshape(-1, 2)[keep])
     d[:, 0] = np.minimum(d[:, 0], 1 - d[:, 0])
     assert d.max() < 1e-9
+
+
+def _welded(mesh):
+    """``mesh`` with coincident vertices merged (what a mesh file made elsewhere looks like: no
+    duplicated seam vertices)."""
+    _, first, inverse = np.unique(np.round(mesh.positions, 9), axis=0, return_index=True, return_inverse=True)
+    return Mesh(mesh.positions[first], np.zeros((len(first), 2)), inverse.reshape(-1)[mesh.triangles])
+
+
+@pytest.mark.parametrize("proxy, mesh, du, dv", [("cylinder", mappings.cylinder(16, 2, 1.0, 2.0), 1 / 16, 1 / 2),
+                                                 ("sphere", mappings.sphere(16, 8, 1.0), 1 / 16, 1 / 8),
+                                                 ("cube", mappings.cube(3, 2.0), 1 / 12, 1 / 9)])
+@pytest.mark.parametrize("method", mappings.PROXY_METHODS)
+def test_proxy_coordinates_cut_the_seams_of_a_welded_mesh(proxy, mesh, du, dv, method):
+    """A target without seam vertices (welded) gets them: every triangle spans at most its own
+    cell of the procedural grid (1/n_around of u; for the cube 1/(4 n) x 1/(3 n) of the cross),
+    where without the cut the triangles across the seam span almost all of u (or two cells of the
+    cross); the corners keep their positions."""
+    target = _welded(mesh)
+    assert len(target.positions) < len(mesh.positions)
+    out = mappings.proxy_uv(target, proxy, method, radius=1.0, height=2.0)
+    np.testing.assert_array_equal(out.positions[out.triangles], target.positions[target.triangles])
+    corners = out.uv[out.triangles]
+    assert np.ptp(corners[:, :, 0], axis=1).max() <= du + 1e-9  # 1e-9: rounding of atan2 and the face projection
+    assert np.ptp(corners[:, :, 1], axis=1).max() <= dv + 1e-9
 
 
 def test_rays_from_the_centre_of_a_sphere_equal_the_sphere_mapping():
     rng = np.random.default_rng(3)
     target = Mesh(rng.normal(size=(200, 3)) * rng.uniform(0.2, 3.0, (200, 1)), np.zeros((200, 2)), [[0, 1, 2]])
-    got = mappings.proxy_uv(target, "sphere", "centre").uv
+    got = mappings.proxy_uv(target, "sphere", "centre").uv[:200]  # the target's vertices (seam copies follow)
     np.testing.assert_allclose(got, mappings.sphere_uv(target.positions), atol=1e-12)
 
 
@@ -111,7 +139,9 @@ def test_meshes_load_from_files_and_take_proxy_coordinates(tmp_path, ext):
                          "objects": [{"type": "file", "path": str(path), "proxy": "sphere", "method": "centre"}]}, base=tmp_path)
     mesh = scene.objects[0].mesh
     assert mesh.n_triangles == sph.n_triangles
-    np.testing.assert_allclose(mesh.uv, mappings.sphere_uv(mesh.positions), atol=1e-6)
+    n = len(meshio.read(str(path)).points)  # the file's vertices first (STL merges them), then the seam's copies
+    np.testing.assert_allclose(mesh.uv[:n], mappings.sphere_uv(mesh.positions[:n]), atol=1e-6)
+    assert np.ptp(mesh.uv[mesh.triangles][:, :, 0], axis=1).max() <= 1 / 16 + 1e-6
     frame = render(scene)
     assert frame.mask.sum() > 100 and np.all(np.isfinite(frame.image))
 

@@ -231,6 +231,10 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
       (the nearer hit either way) meets the proxy there;
     - ``centre``: along the ray from the centre point (sphere, cube) or the centre line (cylinder:
       the axis point at the vertex's height) through the vertex.
+
+    The seams are then cut (`_cut_seams`): vertices where triangles on the two sides of a seam
+    need different (u, v) are duplicated, so the result may have more vertices than ``target``
+    (same triangles, same order, same positions at each corner).
     """
     if proxy not in PROXIES:
         raise GeometryError(f"proxy must be one of {', '.join(PROXIES)}, got {proxy!r}")
@@ -257,7 +261,54 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
         q = _ray_hit(proxy, centre, p - centre, radius, height, forward=True)
         bad = ~np.isfinite(q).all(axis=1)
         q[bad] = p[bad]
-    return Mesh(p, _proxy_point_uv(proxy, q, height), target.triangles)
+    return _cut_seams(p, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius)
+
+
+def _cut_seams(p, uv, tris, proxy, q, radius) -> Mesh:
+    """Give every triangle texture coordinates from one side of each seam, duplicating the vertices
+    where the sides differ, as the procedural meshes are built (a target mesh knows nothing of the
+    proxy's seams, and one triangle interpolating u from 0.97 to 0.02 squeezes the whole texture
+    into it and sends its Jacobian, and so the MIP level, to the coarsest).
+
+    - cylinder, sphere: corners on the proxy's axis (phi undefined: the poles, the cylinder's centre
+      line) take the mean u of the triangle's other corners; a triangle whose u spans more than 1/2
+      crosses the u = 0 = 1 meridian, and its corners with u < 1/2 get u + 1 (the texture's repeat
+      makes u and u + 1 the same texel);
+    - cube: a triangle belongs to the face its corners' mean proxy point projects to, and corners
+      that project to another face get their (u, v) from the triangle's face plane (the face's cell of
+      the cross layout, extended past its border), so no triangle spans two cells of the layout.
+    """
+    cuv = uv[tris].copy()  # (T, 3, 2): one (u, v) per triangle corner
+    cq = q[tris]
+    if proxy in ("cylinder", "sphere"):
+        on_axis = np.hypot(cq[..., 0], cq[..., 2]) <= 1e-9 * max(radius, 1.0)
+        u = np.where(on_axis, np.nan, cuv[..., 0])
+        with np.errstate(invalid="ignore"):
+            wraps = (np.nanmax(u, axis=1) - np.nanmin(u, axis=1)) > 0.5
+        u = np.where(wraps[:, None] & (u < 0.5), u + 1.0, u)
+        some = ~on_axis.all(axis=1)
+        mean = np.zeros(len(u))
+        mean[some] = np.nanmean(u[some], axis=1)
+        cuv[..., 0] = np.where(on_axis & some[:, None], mean[:, None], np.where(on_axis, cuv[..., 0], u))
+    else:
+        face = _face_of(cq.mean(axis=1))
+        own = _face_of(cq.reshape(-1, 3)).reshape(-1, 3)
+        normal = np.array([CUBE_FACES[f][1] for f in face], float)
+        other = (own != face[:, None]) & (np.einsum("tkj,tj->tk", cq, normal) > 0)
+        if other.any():
+            t, k = np.nonzero(other)
+            cuv[t, k] = cube_uv(cq[t, k], face[t])
+    # the target's vertices stay as they are, first; each distinct (vertex, u, v) a corner now
+    # needs instead is appended once (corners that agree share it)
+    tris = tris.copy()
+    moved = np.any(cuv != uv[tris], axis=2)
+    if not moved.any():
+        return Mesh(p, uv, tris)
+    key = np.concatenate([tris[moved].astype(float)[:, None], cuv[moved]], axis=1)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    tris[moved] = len(p) + inverse.reshape(-1)
+    src = uniq[:, 0].astype(np.int64)
+    return Mesh(np.concatenate([p, p[src]]), np.concatenate([uv, uniq[:, 1:]]), tris)
 
 
 def load_mesh(path) -> Mesh:
