@@ -261,11 +261,12 @@ _OBJ_KEYS = {
     "checker_plane": ("type", "texture", "size", "repeats", "distance", "obliquity", "rotation", "subdivisions"),
     "grid": ("type", "texture", "subdivisions", "width", "height", "uv0", "uv1") + _PLACEMENT,
     "plane": ("type", "texture", "width", "height", "uv0", "uv1") + _PLACEMENT,
-    "mesh": ("type", "texture", "positions", "uvs", "triangles", "proxy", "method") + _PLACEMENT,
+    "mesh": ("type", "texture", "positions", "uvs", "triangles", "proxy", "method", "proxy_radius", "proxy_height",
+             "proxy_translate") + _PLACEMENT,
     "cylinder": ("type", "texture", "n_around", "n_height", "radius", "height") + _PLACEMENT,
     "sphere": ("type", "texture", "n_lon", "n_lat", "radius") + _PLACEMENT,
     "cube": ("type", "texture", "subdivisions", "size") + _PLACEMENT,
-    "file": ("type", "texture", "path", "proxy", "method", "proxy_radius", "proxy_height") + _PLACEMENT,
+    "file": ("type", "texture", "path", "proxy", "method", "proxy_radius", "proxy_height", "proxy_translate") + _PLACEMENT,
 }
 
 
@@ -361,11 +362,15 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
                     uv = ctx.matrix(t, "uvs", where, 2, bound=limits.MAX_UV) if "uvs" in t or "proxy" not in t else np.zeros((len(pos), 2))
                     tris = ctx.matrix(t, "triangles", where, 3, dtype=int)
                     mesh = Mesh(pos, uv, tris)
+                for key in ("proxy_radius", "proxy_height", "proxy_translate", "method"):
+                    if key in t and "proxy" not in t:
+                        ctx.fail(f"{where}.{key}", f"needs a proxy: add proxy = one of {', '.join(mappings.PROXIES)}, or remove {key}")
                 if "proxy" in t:
                     proxy = ctx.choice(t, "proxy", where, mappings.PROXIES, None)
                     method = ctx.choice(t, "method", where, mappings.PROXY_METHODS, "centre")
                     mesh = mappings.proxy_uv(mesh, proxy, method, radius=ctx.number(t, "proxy_radius", where, 1.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
-                                             height=ctx.number(t, "proxy_height", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD))
+                                             height=ctx.number(t, "proxy_height", where, 2.0, lo=limits.MIN_LENGTH, hi=limits.MAX_COORD),
+                                             translate=ctx.vector(t, "proxy_translate", where, 3, (0.0, 0.0, 0.0)))
             if kind in ("mesh", "file"):
                 _triangles(ctx, where, ntri, 0, len(mesh.triangles), "triangles")
             rot = _rotation_matrix(ctx.vector(t, "rotate", where, 3, (0.0, 0.0, 0.0)))

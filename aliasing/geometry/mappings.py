@@ -220,15 +220,19 @@ def _ray_hit(proxy, o, d, radius, height, forward: bool):
     return o + t[:, None] * d
 
 
-def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, height: float = 2.0) -> Mesh:
+def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, height: float = 2.0,
+             translate=(0.0, 0.0, 0.0)) -> Mesh:
     """``target`` with texture coordinates carried from a ``proxy`` (centred at the origin, axis
-    along y; radius (half-side for the cube) and height as the procedural meshes) by ``method``:
+    along y; radius (half-side for the cube) and height as the procedural meshes, the whole proxy
+    moved by ``translate`` in the target's coordinates) by ``method``:
 
     - ``proxy_normal``: along the proxy's surface normal: the proxy point whose normal line passes
       through the vertex (radial from the axis for the cylinder, from the centre for the sphere,
       along the nearest face's normal for the cube);
     - ``target_normal``: along the target's vertex normal: the ray from the vertex along its normal
-      (the nearer hit either way) meets the proxy there;
+      (the nearer hit either way) meets the proxy there; where it does not (a cylinder's normal
+      line that leaves the side above or below it, or runs parallel to the axis) the vertex takes
+      its ``proxy_normal`` coordinates;
     - ``centre``: along the ray from the centre point (sphere, cube) or the centre line (cylinder:
       the axis point at the vertex's height) through the vertex.
 
@@ -240,7 +244,10 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
         raise GeometryError(f"proxy must be one of {', '.join(PROXIES)}, got {proxy!r}")
     if method not in PROXY_METHODS:
         raise GeometryError(f"proxy method must be one of {', '.join(PROXY_METHODS)}, got {method!r}")
-    p = target.positions
+    shift = np.asarray(translate, float)
+    if shift.shape != (3,) or not np.all(np.isfinite(shift)):
+        raise GeometryError(f"proxy translate must be 3 finite numbers [x, y, z], got {translate!r}")
+    p = target.positions - shift  # in the proxy's own frame
     if method == "proxy_normal":
         # the uv functions of the cylinder and sphere depend only on the angle (and height): the
         # radial normal line through the vertex meets the proxy where the vertex's own uv is
@@ -252,6 +259,8 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
     elif method == "target_normal":
         q = _ray_hit(proxy, p, vertex_normals(target), radius, height, forward=False)
         bad = ~np.isfinite(q).all(axis=1)
+        if proxy == "cylinder":  # the side has no caps: a normal line leaving it above or below misses it
+            bad |= (q[:, 1] < 0.0) | (q[:, 1] > height)
         q[bad] = p[bad]
     else:
         if proxy == "cylinder":
@@ -261,7 +270,7 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
         q = _ray_hit(proxy, centre, p - centre, radius, height, forward=True)
         bad = ~np.isfinite(q).all(axis=1)
         q[bad] = p[bad]
-    return _cut_seams(p, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius)
+    return _cut_seams(target.positions, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius)
 
 
 def _cut_seams(p, uv, tris, proxy, q, radius) -> Mesh:
