@@ -270,10 +270,10 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
         q = _ray_hit(proxy, centre, p - centre, radius, height, forward=True)
         bad = ~np.isfinite(q).all(axis=1)
         q[bad] = p[bad]
-    return _cut_seams(target.positions, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius)
+    return _cut_seams(target.positions, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius, p, method)
 
 
-def _cut_seams(p, uv, tris, proxy, q, radius) -> Mesh:
+def _cut_seams(positions, uv, tris, proxy, q, radius, p, method) -> Mesh:
     """Give every triangle texture coordinates from one side of each seam, duplicating the vertices
     where the sides differ, as the procedural meshes are built (a target mesh knows nothing of the
     proxy's seams, and one triangle interpolating u from 0.97 to 0.02 squeezes the whole texture
@@ -284,8 +284,12 @@ def _cut_seams(p, uv, tris, proxy, q, radius) -> Mesh:
       crosses the u = 0 = 1 meridian, and its corners with u < 1/2 get u + 1 (the texture's repeat
       makes u and u + 1 the same texel);
     - cube: a triangle belongs to the face its corners' mean proxy point projects to, and corners
-      that project to another face get their (u, v) from the triangle's face plane (the face's cell of
-      the cross layout, extended past its border), so no triangle spans two cells of the layout.
+      that project to another face are carried onto that face instead, by the same method
+      (``proxy_normal``: orthogonally, clipped to the face's square; ``centre``: along the ray from the
+      centre to the face's plane; ``target_normal``: the proxy point from the centre onto the face's
+      plane), so no triangle spans two cells of the cross layout.
+
+    ``positions`` are the target's, ``p`` the same points in the proxy's frame.
     """
     cuv = uv[tris].copy()  # (T, 3, 2): one (u, v) per triangle corner
     cq = q[tris]
@@ -303,12 +307,19 @@ def _cut_seams(p, uv, tris, proxy, q, radius) -> Mesh:
         face = _face_of(cq.mean(axis=1))
         own = _face_of(cq.reshape(-1, 3)).reshape(-1, 3)
         normal = np.array([CUBE_FACES[f][1] for f in face], float)
-        other = (own != face[:, None]) & (np.einsum("tkj,tj->tk", cq, normal) > 0)
+        cp = p[tris]
+        if method == "proxy_normal":  # orthogonally onto the triangle's face, inside its square
+            onto = np.clip(cp, -radius, radius)
+            onto = onto - np.einsum("tkj,tj->tk", onto, normal)[..., None] * normal[:, None, :] + radius * normal[:, None, :]
+        else:  # centrally: the ray from the centre through the target point (centre) or the proxy point
+            onto = cp if method == "centre" else cq
+        other = (own != face[:, None]) & (np.einsum("tkj,tj->tk", onto, normal) > 1e-9 * radius)
         if other.any():
             t, k = np.nonzero(other)
-            cuv[t, k] = cube_uv(cq[t, k], face[t])
+            cuv[t, k] = cube_uv(onto[t, k], face[t])
     # the target's vertices stay as they are, first; each distinct (vertex, u, v) a corner now
     # needs instead is appended once (corners that agree share it)
+    p = positions
     tris = tris.copy()
     moved = np.any(cuv != uv[tris], axis=2)
     if not moved.any():
