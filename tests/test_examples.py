@@ -3,6 +3,7 @@ and the teapot OBJ is what its generator makes from Newell's patch data."""
 
 import importlib.util
 import tomllib
+from collections import Counter
 from pathlib import Path
 
 import numpy as np
@@ -34,8 +35,8 @@ SCENES = _scene_files()
 PICTURED = ("cube", "sphere", "teapot_cylinder", "teapot_sphere", "teapot_cube")
 
 
-def _generator():
-    spec = importlib.util.spec_from_file_location("make_teapot", MESHES / "make_teapot.py")
+def _generator(path=MESHES / "make_teapot.py"):
+    spec = importlib.util.spec_from_file_location(path.stem, path)
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -79,6 +80,16 @@ def test_the_committed_teapot_is_what_the_generator_makes():
     assert np.all(mesh.uv == 0), "no vt: the scenes take coordinates from a proxy"
 
 
+def test_the_committed_texture_is_what_its_generator_makes():
+    from aliasing.texture.colour_space import encode
+
+    made = _generator(STUDIES / "textures" / "make_uv_grid.py").uv_grid()
+    stored, encoding = read_image(STUDIES / "textures" / "uv_grid.png")
+    assert encoding == "srgb" and stored.shape == made.shape == (384, 512, 3)
+    # 8-bit sRGB: the stored code is the nearest to the encoded value, within half a step (+ rounding)
+    assert np.abs(stored - encode(made, "srgb")).max() <= 0.5 / 255 + 1e-6  # read_image keeps the file's encoding
+
+
 def test_the_teapot_counts_bounds_and_open_edges_follow_from_the_patch_data():
     gen = _generator()
     patches, points = gen.read_patches()
@@ -107,7 +118,6 @@ def test_the_teapot_counts_bounds_and_open_edges_follow_from_the_patch_data():
     grid = patches.reshape(32, 4, 4)
     edges = [g for P in grid for g in (P[0], P[-1], P[:, 0], P[:, -1])]
     keys = [tuple(map(tuple, np.round(points[g], 9))) for g in edges]
-    from collections import Counter
     count = Counter(min(k, k[::-1]) for k in keys)
     open_edges = sum(1 for k in keys if count[min(k, k[::-1])] == 1 and len(set(k)) > 1)
     assert open_edges == 16  # the rim's inner edge and the lid's outer edge (4 + 4), the spout's and handle's ends (4 + 4)

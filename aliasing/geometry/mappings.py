@@ -295,14 +295,12 @@ def _cut_seams(positions, uv, tris, proxy, q, radius, p, method) -> Mesh:
     cq = q[tris]
     if proxy in ("cylinder", "sphere"):
         on_axis = np.hypot(cq[..., 0], cq[..., 2]) <= 1e-9 * max(radius, 1.0)
-        u = np.where(on_axis, np.nan, cuv[..., 0])
-        with np.errstate(invalid="ignore"):
-            wraps = (np.nanmax(u, axis=1) - np.nanmin(u, axis=1)) > 0.5
-        u = np.where(wraps[:, None] & (u < 0.5), u + 1.0, u)
-        some = ~on_axis.all(axis=1)
-        mean = np.zeros(len(u))
-        mean[some] = np.nanmean(u[some], axis=1)
-        cuv[..., 0] = np.where(on_axis & some[:, None], mean[:, None], np.where(on_axis, cuv[..., 0], u))
+        u = cuv[..., 0]
+        span = np.where(on_axis, -np.inf, u).max(axis=1) - np.where(on_axis, np.inf, u).min(axis=1)
+        u = np.where((span > 0.5)[:, None] & (u < 0.5) & ~on_axis, u + 1.0, u)  # all on the axis: span -inf
+        off = (~on_axis).sum(axis=1)
+        mean = np.where(on_axis, 0.0, u).sum(axis=1) / np.maximum(off, 1)
+        cuv[..., 0] = np.where(on_axis & (off > 0)[:, None], mean[:, None], u)
     else:
         face = _face_of(cq.mean(axis=1))
         own = _face_of(cq.reshape(-1, 3)).reshape(-1, 3)

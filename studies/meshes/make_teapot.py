@@ -48,7 +48,8 @@ def read_patches(path: Path = DATA):
     patches = np.array([[int(x) for x in ln.split(",")] for ln in lines[1:1 + n_patches]]) - 1
     n_points = int(lines[1 + n_patches])
     points = np.array([[float(x) for x in ln.split(",")] for ln in lines[2 + n_patches:2 + n_patches + n_points]])
-    assert patches.shape == (n_patches, 16) and points.shape == (n_points, 3)
+    if patches.shape != (n_patches, 16) or points.shape != (n_points, 3) or patches.min() < 0 or patches.max() >= n_points:
+        raise ValueError(f"{path}: expected {n_patches} lines of 16 indices in 1..{n_points} and {n_points} x,y,z lines")
     return patches, points
 
 
