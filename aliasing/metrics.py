@@ -1,39 +1,60 @@
 """Image metrics against the ground-truth reference, all reduced in float64.
 
-Every metric takes linear-light frames (H, W, 3) and the coverage mask of the pixels that show the
-surface; pixels outside the mask are ignored (both frames show the background there).
+Every metric takes linear-light frames (H, W, 3) and the mask of the pixels it counts; pixels
+outside the mask are ignored. Which pixels: a *pixel set* (`aliasing.pixel_sets`, one rule for
+every metric): ``interior`` (the default: covered pixels away from every silhouette and object
+boundary, so that texture filters are compared on texture, not on geometric edge aliasing),
+``edges`` (the band a silhouette passes through) or ``all`` (both). `measure` computes a study
+row's metrics over each set asked for.
+
+The pattern's *cells*: the checks of an analytic checkerboard, else the texels of an image texture
+(`Texture.cell_counts`: n_u cells along u, n_v along v). A cell is narrower than a pixel when
+max(n_u |du/dx|, n_u |du/dy|, n_v |dv/dx|, n_v |dv/dy|) > 1, i.e. the cell frequency n / 2 cycles
+per texture unit exceeds the pixel lattice's Nyquist rate of 1/2 cycle per pixel along a screen
+axis (for an image: the pixel spans more than one texel along x or y). One definition for
+checkers and images (`check_width_px`).
 
 - `aliasing_error`: RMS error against the reference over the *under-sampled* pixels, those whose
-  footprint spans more than one check (the checker's fundamental frequency n / 2 cycles per texture
-  unit exceeds the pixel Nyquist rate of 1/2 cycle per pixel along some screen axis): the error a
-  filter leaves where it must pre-filter.
+  footprint spans more than one cell (a cell narrower than a pixel): the error a filter leaves where
+  it must pre-filter.
 - `moire_energy`: the spectral energy the frame has that the reference lacks,
   sum_k max(|F_k|^2 - |R_k|^2, 0) / sum_k |R_k|^2 over the luminance spectra without DC: aliased
   frequencies show up as energy the ground truth does not have.
-- `blur`: loss of contrast where the checks are resolvable (a check at least `RESOLVABLE_PX` pixels
+- `blur`: loss of contrast where the cells are resolvable (a cell at least `RESOLVABLE_PX` pixels
   wide): 1 - G(frame) / G(reference) with G the sum of squared luminance gradients over those
   pixels. 0 is as sharp as the reference, 1 is flat; negative means extra (aliased or ringing) detail.
-- `rmse`: RMS error over all covered pixels; `psnr`, `ssim` through scikit-image with
-  ``data_range=1`` on the luminance (the whole frame, background included); `delta_e`: mean CIEDE2000
-  through colour-science, for colour textures.
+- `rmse`: RMS error over the pixel set; `psnr` of the luminance over the set (data range 1, as
+  scikit-image defines it); `ssim`: scikit-image's SSIM map of the luminance (data range 1, 7 x 7
+  window), averaged over the set less the frame's outer 3 pixels (where scikit-image's own mean
+  leaves them out too), so that the whole frame gives scikit-image's value; a window near an edge
+  still sees it. `delta_e`: mean CIEDE2000 through colour-science, for colour textures.
+- `flip`: mean NVIDIA FLIP (Andersson et al. 2020, the `flip-evaluator` package) of the frame
+  against the reference over the set, both sRGB-encoded and clipped to [0, 1] as FLIP's LDR mode
+  expects, viewed at `FLIP_PPD` pixels per degree; `flip_map` is its per-pixel map (FLIP filters
+  spatially: a pixel's value depends on neighbours within a few pixels).
 - `flicker`: temporal aliasing, from frames under sub-pixel camera motion: the mean per-pixel
   temporal standard deviation of the frames minus that of the reference frames (0: no more
-  shimmering than the ground truth).
+  shimmering than the ground truth), over the pixels in the set in every one of the frames.
 
-A metric with nothing to measure -- no covered pixel, no under-sampled pixel for
+A metric with nothing to measure -- no pixel in the set, no under-sampled pixel for
 `aliasing_error`, no resolvable pixel for `blur` -- is NaN, never a perfect score; `nothing_to_measure`
-says which and why, and a study's row records the pixel counts each metric was taken over
-(``pixels``, ``undersampled_px``, ``resolvable_px``) and that note (``notes``).
+says which and why, and a study's row records the pixel set (``pixel_set``), the pixel counts each
+metric was taken over (``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px``; the
+suffixed ``pixels_edges`` ... for the other sets asked for), ``covered_px`` and ``edge_px``, and that
+note (``notes``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Callable
 
 import colour
 import numpy as np
-from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+from skimage.metrics import structural_similarity
+
+from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS, check_pixel_set, edge_mask, pixel_set_mask, pixel_set_suffix
+from aliasing.texture.colour_space import encode
 
 __all__ = [
     "METRICS",
@@ -41,7 +62,10 @@ __all__ = [
     "MetricInputs",
     "metric_names",
     "get_metric",
+    "measure",
+    "metric_column",
     "luminance",
+    "check_width_px",
     "undersampled_mask",
     "resolvable_mask",
     "aliasing_error",
@@ -51,14 +75,24 @@ __all__ = [
     "psnr",
     "ssim",
     "delta_e",
+    "flip",
+    "flip_map",
+    "FLIP_PPD",
     "flicker",
     "RESOLVABLE_PX",
+    "PIXEL_SETS",
+    "DEFAULT_PIXEL_SET",
     "nothing_to_measure",
 ]
 
-#: A check at least this many pixels wide counts as resolvable for `blur` (Nyquist needs 2 pixels
-#: per cycle, i.e. one per check; 2 leaves the transition band out).
+#: A cell at least this many pixels wide counts as resolvable for `blur` (Nyquist needs 2 pixels
+#: per cycle, i.e. one per cell; 2 leaves the transition band out).
 RESOLVABLE_PX = 2.0
+
+#: FLIP's viewing condition, in pixels per degree of visual angle: FLIP's own default, a 0.7 m wide
+#: 3840-pixel display seen from 0.7 m (0.7 * 3840 / 0.7 * pi / 180 = 67.02; Andersson et al. 2020,
+#: section 5). Stated with every FLIP value (the report's definitions).
+FLIP_PPD = 67.02064514160156
 
 _REC709 = np.array([0.2126, 0.7152, 0.0722])
 
@@ -69,8 +103,9 @@ def luminance(image: np.ndarray) -> np.ndarray:
 
 
 def check_width_px(duv: np.ndarray, checks) -> np.ndarray:
-    """Width of a check in pixels along the screen axis where it is smallest: 1 / (n |d(u, v)/dx|)
-    maximised over both screen axes and both texture axes (duv in uv units per pixel)."""
+    """Width of a pattern cell in pixels along the screen axis where it is smallest:
+    1 / max(n_u |du/dx|, n_u |du/dy|, n_v |dv/dx|, n_v |dv/dy|) (duv in uv units per pixel;
+    ``checks`` = (n_u, n_v), the cells per texture: `Texture.cell_counts`, checks or texels)."""
     nu, nv = checks
     per_px = np.maximum(np.abs(duv[..., 0, :]) * nu, np.abs(duv[..., 1, :]) * nv).max(axis=-1)
     with np.errstate(divide="ignore"):
@@ -78,28 +113,31 @@ def check_width_px(duv: np.ndarray, checks) -> np.ndarray:
 
 
 def undersampled_mask(duv, checks, mask) -> np.ndarray:
-    """Covered pixels whose footprint spans more than one check (check narrower than a pixel)."""
+    """Pixels of ``mask`` whose footprint spans more than one cell (a cell narrower than a pixel
+    along a screen axis; ``checks`` = (n_u, n_v) cells per texture, `Texture.cell_counts`)."""
     return mask & (check_width_px(duv, checks) < 1.0)
 
 
 def resolvable_mask(duv, checks, mask) -> np.ndarray:
-    """Covered pixels where a check is at least `RESOLVABLE_PX` pixels wide."""
+    """Pixels of ``mask`` where a cell is at least `RESOLVABLE_PX` pixels wide."""
     return mask & (check_width_px(duv, checks) >= RESOLVABLE_PX)
 
 
-def nothing_to_measure(mask, undersampled=None, resolvable=None) -> dict:
-    """{metric: why} for the metrics that have no pixel to measure (and are therefore NaN)."""
+def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str = DEFAULT_PIXEL_SET) -> dict:
+    """{metric: why} for the metrics that have no pixel of ``mask`` (the pixels of ``pixel_set``)
+    to measure (and are therefore NaN)."""
     out = {}
     if not np.any(mask):
-        why = "no covered pixel (the surface is not in view)"
+        why = ("no covered pixel (the surface is not in view)" if pixel_set == "all" else
+               f"no pixel in the {pixel_set} set (no surface in view{', or only its edges' if pixel_set == 'interior' else ''})")
         for m in METRICS:
-            if m != "uv_error":  # a property of the interpolation, not of the pixels shown
+            if METRICS[m].per_pixel_set:  # uv_error is a property of the interpolation, not of the pixels shown
                 out[m] = why
         return out
     if undersampled is not None and not np.any(undersampled):
-        out["aliasing_error"] = "no under-sampled pixel (every check is wider than a pixel)"
+        out["aliasing_error"] = "no under-sampled pixel (every cell is wider than a pixel)"
     if resolvable is not None and not np.any(resolvable):
-        out["blur"] = f"no resolvable pixel (no check is {RESOLVABLE_PX:g} pixels wide)"
+        out["blur"] = f"no resolvable pixel (no cell is {RESOLVABLE_PX:g} pixels wide)"
     return out
 
 
@@ -161,27 +199,40 @@ def blur(frame, reference, resolvable) -> float:
     return 1.0 - _gradient_energy(luminance(frame), sel) / g_ref
 
 
+def _all(frame, mask):
+    return np.ones(np.shape(frame)[:2], dtype=bool) if mask is None else np.asarray(mask, dtype=bool)
+
+
 def psnr(frame, reference, mask=None) -> float:
-    """PSNR in dB of the luminance, data range 1 (scikit-image); inf for identical frames, NaN
-    when ``mask`` is given and covers no pixel."""
-    if mask is not None and not np.any(mask):
+    """PSNR in dB of the luminance over ``mask`` (default: every pixel), data range 1:
+    10 log10(1 / MSE), as scikit-image's ``peak_signal_noise_ratio`` defines it; inf for identical
+    frames, NaN when ``mask`` covers no pixel."""
+    sel = _all(frame, mask)
+    if not sel.any():
         return float("nan")
-    f, r = luminance(frame), luminance(reference)
-    if np.array_equal(f, r):
-        return float("inf")
-    return float(peak_signal_noise_ratio(r, f, data_range=1.0))
+    d = luminance(frame)[sel] - luminance(reference)[sel]
+    mse = float(np.mean(d * d))
+    return float("inf") if mse == 0.0 else float(10.0 * np.log10(1.0 / mse))
 
 
 def ssim(frame, reference, mask=None) -> float:
-    """Mean SSIM of the luminance, data range 1 (scikit-image, 7 x 7 window); NaN when ``mask``
-    is given and covers no pixel."""
-    if mask is not None and not np.any(mask):
+    """Mean SSIM of the luminance, data range 1 (scikit-image, 7 x 7 window), over ``mask``
+    (default: every pixel) less the outer (window - 1) / 2 pixels of the frame, which
+    scikit-image's own mean leaves out (so no mask gives its value); NaN when ``mask`` covers no
+    pixel."""
+    sel = _all(frame, mask)
+    if not sel.any():
         return float("nan")
     f, r = luminance(frame), luminance(reference)
     win = min(7, min(f.shape) - (1 - min(f.shape) % 2))
     if win < 3:
-        return 1.0 if np.array_equal(f, r) else 0.0
-    return float(structural_similarity(r, f, data_range=1.0, win_size=win))
+        return 1.0 if np.array_equal(f[sel], r[sel]) else 0.0
+    _, smap = structural_similarity(r, f, data_range=1.0, win_size=win, full=True)
+    pad = (win - 1) // 2
+    inner = np.zeros_like(sel)
+    inner[pad:sel.shape[0] - pad, pad:sel.shape[1] - pad] = True
+    keep = sel & inner if (sel & inner).any() else sel  # a set only in the outer band: its own pixels
+    return float(np.mean(smap[keep], dtype=np.float64))
 
 
 def _lab(linear_rgb):
@@ -194,6 +245,53 @@ def delta_e(frame, reference, mask) -> float:
     if not mask.any():
         return float("nan")
     return float(np.mean(colour.delta_E(_lab(frame[mask]), _lab(reference[mask]), method="CIE 2000")))
+
+
+def _ldr(image) -> np.ndarray:
+    """A linear-light frame as FLIP's LDR input: clipped to [0, 1], sRGB-encoded
+    (colour-science), float32 (H, W, 3)."""
+    a = np.asarray(image, dtype=np.float64)
+    if a.ndim == 2:
+        a = a[..., None]
+    a = a[..., :3] if a.shape[-1] >= 3 else np.repeat(a[..., :1], 3, axis=-1)
+    return np.ascontiguousarray(encode(np.clip(a, 0.0, 1.0), "srgb"), dtype=np.float32)
+
+
+def flip_map(frame, reference, *, ppd: float = FLIP_PPD) -> np.ndarray:
+    """Per-pixel FLIP error (H, W) in [0, 1] of ``frame`` against ``reference`` (linear light,
+    (H, W, 3)), through NVIDIA's ``flip_evaluator`` in its LDR mode: both images clipped to
+    [0, 1] and sRGB-encoded first, viewed at ``ppd`` pixels per degree (default `FLIP_PPD`).
+
+    References
+    ----------
+    .. [1] P. Andersson, J. Nilsson, T. Akenine-Moller, M. Oskarsson, K. Astrom, M. D. Fairchild,
+       "FLIP: A Difference Evaluator for Alternating Images", Proc. ACM Comput. Graph. Interact.
+       Tech. 3(2), 2020.
+    """
+    import flip_evaluator
+
+    from aliasing.errors import AliasingError
+
+    if np.shape(frame) != np.shape(reference):
+        raise AliasingError(f"flip_map needs frame and reference of one shape, got {np.shape(frame)} and {np.shape(reference)}")
+    if not (isinstance(ppd, (int, float)) and not isinstance(ppd, bool) and np.isfinite(ppd) and ppd > 0):
+        raise AliasingError(f"flip_map: ppd (pixels per degree) must be a finite number > 0, got {ppd!r}")
+    if min(np.shape(frame)[:2]) < 1:
+        return np.zeros(np.shape(frame)[:2])
+    err, _, _ = flip_evaluator.evaluate(_ldr(reference), _ldr(frame), "LDR", inputsRGB=True, applyMagma=False,
+                                        computeMeanError=False, parameters={"ppd": float(ppd)})
+    return np.asarray(err, dtype=np.float64).reshape(np.shape(frame)[:2])
+
+
+def flip(frame, reference, mask=None, *, ppd: float = FLIP_PPD, error_map=None) -> float:
+    """Mean FLIP error over ``mask`` (default: every pixel) of `flip_map` (or of ``error_map``, a
+    map already computed); NaN when ``mask`` covers no pixel. With no mask it equals
+    ``flip_evaluator``'s own mean."""
+    sel = _all(frame, mask)
+    if not sel.any():
+        return float("nan")
+    m = flip_map(frame, reference, ppd=ppd) if error_map is None else error_map
+    return float(np.mean(m[sel], dtype=np.float64))
 
 
 def flicker(frames, references, mask) -> float:
@@ -210,9 +308,11 @@ def flicker(frames, references, mask) -> float:
 # -- the registry --------------------------------------------------------------------------------
 @dataclass
 class MetricInputs:
-    """What a metric may read of one (scenario, filter) cell: the frame, the reference, the
-    pixel sets, and, on demand, the frames under sub-pixel motion (``moving()`` -> (frames,
-    references, mask of pixels covered in every frame)) and the uv error of the interpolation."""
+    """What a metric may read of one (scenario, filter) cell over one pixel set: the frame, the
+    reference, the set's pixels (``mask``) and its under-sampled and resolvable pixels, and, on
+    demand, the frames under sub-pixel motion (``moving()`` -> (frames, references, mask of the
+    pixels in the set in every frame)) and the uv error of the interpolation. ``cache`` is shared
+    by one cell's pixel sets (FLIP's map is computed once)."""
 
     image: np.ndarray
     reference: np.ndarray
@@ -221,6 +321,8 @@ class MetricInputs:
     resolvable: np.ndarray
     moving: Callable | None = None
     uv_error: float = float("nan")
+    pixel_set: str = DEFAULT_PIXEL_SET
+    cache: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -228,7 +330,8 @@ class Metric:
     """One metric: ``compute(inputs) -> float``, the pixel set it is taken over (a column of the
     study's table: ``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px``), which way
     is better (``lower``, ``higher``, or ``zero`` for a signed measure whose ideal is 0), whether
-    a study computes it by default, and its definition for the report."""
+    a study computes it by default, its definition for the report, and whether it depends on the
+    pixel set (``per_pixel_set``: measured once per set asked for)."""
 
     name: str
     compute: Callable
@@ -237,11 +340,7 @@ class Metric:
     definition: str
     default: bool = True
     needs_motion: bool = False
-
-
-def _psnr_cell(x: MetricInputs) -> float:
-    m = x.mask[..., None]
-    return psnr(np.where(m, x.image, 0.0), np.where(m, x.reference, 0.0), x.mask)
+    per_pixel_set: bool = True
 
 
 def _flicker_cell(x: MetricInputs) -> float:
@@ -249,24 +348,97 @@ def _flicker_cell(x: MetricInputs) -> float:
     return flicker(frames, refs, common)
 
 
+def _flip_cell(x: MetricInputs) -> float:
+    if "flip_map" not in x.cache:
+        x.cache["flip_map"] = flip_map(x.image, x.reference) if np.any(x.mask) else None
+    return flip(x.image, x.reference, x.mask, error_map=x.cache["flip_map"])
+
+
 METRICS = {m.name: m for m in (
     Metric("aliasing_error", lambda x: aliasing_error(x.image, x.reference, x.undersampled), "undersampled_px", "lower",
-           "RMS error against the reference over the under-sampled pixels (a check narrower than a pixel)"),
+           "RMS error against the reference over the under-sampled pixels (a check or texel narrower than a pixel)"),
     Metric("moire", lambda x: moire_energy(x.image, x.reference, x.mask), "pixels", "lower",
            "spectral energy of the frame's luminance that the reference lacks, over the reference's energy"),
     Metric("blur", lambda x: blur(x.image, x.reference, x.resolvable), "resolvable_px", "zero",
-           f"1 - gradient energy of the frame / of the reference where checks are at least {RESOLVABLE_PX:g} px wide "
+           f"1 - gradient energy of the frame / of the reference where checks or texels are at least {RESOLVABLE_PX:g} px wide "
            "(negative: extra, aliased detail)"),
-    Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over every covered pixel"),
-    Metric("psnr", _psnr_cell, "pixels", "higher", "peak signal-to-noise ratio in dB (scikit-image, data range 1)"),
-    Metric("ssim", lambda x: ssim(x.image, x.reference, x.mask), "pixels", "higher", "structural similarity of the luminance (scikit-image)"),
+    Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over the pixel set"),
+    Metric("psnr", lambda x: psnr(x.image, x.reference, x.mask), "pixels", "higher",
+           "peak signal-to-noise ratio of the luminance in dB over the pixel set (data range 1)"),
+    Metric("ssim", lambda x: ssim(x.image, x.reference, x.mask), "pixels", "higher",
+           "structural similarity of the luminance (scikit-image), averaged over the pixel set"),
     Metric("delta_e", lambda x: delta_e(x.image, x.reference, x.mask), "pixels", "lower", "mean CIEDE2000 (colour-science)",
+           default=False),
+    Metric("flip", _flip_cell, "pixels", "lower",
+           f"mean NVIDIA FLIP (flip-evaluator, LDR: sRGB-encoded, clipped to [0, 1]) at {FLIP_PPD:.0f} pixels per degree",
            default=False),
     Metric("flicker", _flicker_cell, "flicker_px", "lower",
            "temporal std of the luminance under sub-pixel camera motion minus the reference's", needs_motion=True),
     Metric("uv_error", lambda x: x.uv_error, "pixels", "lower",
-           "RMS texel distance of the interpolated (u, v) from the exact values", default=False),
+           "RMS texel distance of the interpolated (u, v) from the exact values", default=False, per_pixel_set=False),
 )}
+
+
+def metric_column(metric: str, pixel_set: str = DEFAULT_PIXEL_SET) -> str:
+    """The study column of ``metric`` (or of a pixel count such as ``pixels``) over ``pixel_set``:
+    ``rmse`` for the default set, ``rmse_edges`` and ``rmse_all`` for the others."""
+    return f"{metric}{pixel_set_suffix(pixel_set)}"
+
+
+def measure(names, image, reference, fragments, cells, *, pixel_sets=(DEFAULT_PIXEL_SET,), moving=None,
+            uv_error: float = float("nan")) -> dict:
+    """One study row's metric columns: every metric of ``names`` over every pixel set of
+    ``pixel_sets`` (the default set always, its columns unsuffixed; `metric_column`).
+
+    ``fragments``: the frame's `Fragments` (``object_id`` for the pixel sets, ``duv`` for the
+    under-sampled and resolvable pixels); ``cells``: (n_u, n_v) pattern cells per texture
+    (`Texture.cell_counts`); ``moving``: None, or a callable returning (frames, references,
+    object-id arrays) under sub-pixel motion, called once. Returns the metrics, the pixel counts
+    they were taken over (``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px`` when
+    there is motion, each suffixed per set), ``pixel_set`` (the default set's name),
+    ``covered_px``, ``edge_px`` and ``notes`` (why a metric is NaN).
+    """
+    for n in names:
+        get_metric(n)
+    sets = [DEFAULT_PIXEL_SET] + [check_pixel_set(s) for s in dict.fromkeys(pixel_sets) if s != DEFAULT_PIXEL_SET]
+    ids = np.asarray(fragments.object_id)
+    duv = fragments.duv
+    cache: dict = {}
+
+    def motion():
+        if "motion" not in cache:
+            cache["motion"] = moving() if moving is not None else ([], [], [])
+        return cache["motion"]
+
+    row = {"pixel_set": DEFAULT_PIXEL_SET, "covered_px": int((ids >= 0).sum()), "edge_px": int(edge_mask(ids).sum())}
+    notes = []
+    for s in sets:
+        sel = pixel_set_mask(ids, s)
+        covered = sel & (ids >= 0)
+        under = undersampled_mask(duv, cells, covered) if duv is not None else np.zeros_like(sel)
+        resolv = resolvable_mask(duv, cells, covered) if duv is not None else np.zeros_like(sel)
+
+        def moving_in_set(s=s):
+            frames, refs, id_list = motion()
+            if not id_list:
+                return [], [], np.zeros_like(ids, dtype=bool)
+            return frames, refs, np.logical_and.reduce([pixel_set_mask(i, s) for i in id_list])
+
+        inputs = MetricInputs(image, reference, sel, under, resolv, moving_in_set, uv_error, s, cache)
+        row.update({metric_column("pixels", s): int(sel.sum()), metric_column("undersampled_px", s): int(under.sum()),
+                    metric_column("resolvable_px", s): int(resolv.sum())})
+        for n in names:
+            if METRICS[n].per_pixel_set or s == DEFAULT_PIXEL_SET:
+                row[metric_column(n, s)] = METRICS[n].compute(inputs)
+        empty = nothing_to_measure(sel, under, resolv, pixel_set=s)
+        if moving is not None and "flicker" in names:
+            common = moving_in_set()[2]
+            row[metric_column("flicker_px", s)] = int(common.sum())
+            if not common.any():
+                empty.setdefault("flicker", f"no pixel in the {s} set in every moving frame")
+        notes += [f"{metric_column(k, s)}: NaN, {why}" for k, why in empty.items() if k in names]
+    row["notes"] = "; ".join(notes)
+    return row
 
 
 def metric_names() -> list[str]:

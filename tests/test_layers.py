@@ -9,7 +9,7 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first. A module may import from its own layer and the ones below.
 LAYERS = [
     ["aliasing", "aliasing.errors", "aliasing.atomic", "aliasing.limits", "aliasing.jit", "aliasing.components"],
-    ["aliasing.camera", "aliasing.texture", "aliasing.geometry", "aliasing.footprint"],
+    ["aliasing.camera", "aliasing.texture", "aliasing.geometry", "aliasing.footprint", "aliasing.pixel_sets"],
     ["aliasing.raster"],
     ["aliasing.filters"],
     ["aliasing.reference"],

@@ -67,3 +67,54 @@ def test_flicker_is_zero_for_the_reference_itself_and_positive_for_noise():
     assert flicker(frames, frames, m) == 0.0
     noisy = [x + rng.normal(0, 0.1, x.shape) for x in frames]
     assert flicker(noisy, frames, m) > 0.05
+
+
+def test_psnr_and_ssim_over_every_pixel_are_scikit_images():
+    """With no mask (or every pixel) the masked PSNR and SSIM are scikit-image's own values (the
+    SSIM mean leaves the outer (7 - 1) / 2 pixels out, as scikit-image's does); float64 sums in a
+    different order: 1e-12."""
+    from skimage.metrics import peak_signal_noise_ratio, structural_similarity
+
+    from aliasing.metrics import luminance
+
+    rng = np.random.default_rng(3)
+    a = rng.uniform(0, 1, (40, 56, 3))
+    b = np.clip(a + rng.normal(0, 0.05, a.shape), 0, 1)
+    full = np.ones((40, 56), bool)
+    want_p = peak_signal_noise_ratio(luminance(a), luminance(b), data_range=1.0)
+    want_s = structural_similarity(luminance(a), luminance(b), data_range=1.0, win_size=7)
+    assert psnr(b, a) == pytest.approx(want_p, rel=1e-12) and psnr(b, a, full) == pytest.approx(want_p, rel=1e-12)
+    assert ssim(b, a) == pytest.approx(want_s, rel=1e-12) and ssim(b, a, full) == pytest.approx(want_s, rel=1e-12)
+    half = full.copy()
+    half[:, 28:] = False
+    b2 = b.copy()
+    b2[:, 28:] = 1 - b2[:, 28:]  # damage outside the mask only: PSNR over the left half is unchanged
+    assert psnr(b2, a, half) == pytest.approx(psnr(b, a, half), rel=1e-12)
+    assert np.isnan(psnr(b, a, ~full)) and np.isnan(ssim(b, a, ~full))
+
+
+def test_flip_is_zero_for_identical_frames_and_flip_evaluators_own_mean_otherwise():
+    """FLIP (flip-evaluator): 0 for identical frames; with no mask the mean of our map is
+    flip_evaluator's own mean of the same sRGB-encoded pair (float32 map: 1e-6); a mask averages
+    the map over its pixels; an empty mask is NaN; more noise, more FLIP."""
+    import flip_evaluator
+
+    from aliasing.metrics import FLIP_PPD, flip, flip_map
+    from aliasing.texture.colour_space import encode
+
+    rng = np.random.default_rng(4)
+    ref = rng.uniform(0, 1, (48, 64, 3)) ** 2.2  # linear light
+    frame = np.clip(ref + rng.normal(0, 0.05, ref.shape), 0, 1)
+    assert flip(ref, ref) == 0.0 and np.all(flip_map(ref, ref) == 0.0)
+    ldr = [encode(x, "srgb").astype(np.float32) for x in (ref, frame)]
+    _, want, params = flip_evaluator.evaluate(ldr[0], ldr[1], "LDR", inputsRGB=True, applyMagma=False, parameters={"ppd": FLIP_PPD})
+    assert params["ppd"] == pytest.approx(FLIP_PPD) and want > 0.01
+    assert flip(frame, ref) == pytest.approx(want, rel=1e-6)
+    m = flip_map(frame, ref)
+    assert m.shape == (48, 64) and 0 <= m.min() and m.max() <= 1
+    sel = np.zeros((48, 64), bool)
+    sel[10:20, 5:40] = True
+    assert flip(frame, ref, sel) == pytest.approx(m[sel].mean(), rel=1e-12)
+    assert np.isnan(flip(frame, ref, np.zeros((48, 64), bool)))
+    worse = np.clip(ref + rng.normal(0, 0.2, ref.shape), 0, 1)
+    assert flip(worse, ref) > flip(frame, ref)

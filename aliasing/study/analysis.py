@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from aliasing.metrics import metric_names
+from aliasing.metrics import METRICS, metric_column, metric_names
+from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS
 from aliasing.study.spec import AXES
 
 __all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "cost_growth", "DEFAULT_TOLERANCE"]
@@ -15,7 +16,10 @@ __all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "
 #: Tolerance for a metric the study file names none for (absolute).
 DEFAULT_TOLERANCE = 1e-9
 #: What `check_regression` compares: every registered metric and the per-cell diagnostics.
-_CHECKED = tuple(metric_names()) + ("mean_lod", "texels_per_pixel")
+_CHECKED = (tuple(metric_names()) + ("mean_lod", "texels_per_pixel")
+            + tuple(metric_column(m, p) for p in PIXEL_SETS if p != DEFAULT_PIXEL_SET for m in METRICS if METRICS[m].per_pixel_set))
+#: A suffixed column (rmse_edges) takes its own tolerance, else its metric's.
+_BASE = {metric_column(m, p): m for p in PIXEL_SETS for m in METRICS}
 
 
 def _key_cols(df):
@@ -86,7 +90,7 @@ def check_regression(results, baseline, tolerances: dict) -> list[str]:
                 measured += 1
             if np.isnan(a) and np.isnan(b) or a == b:
                 continue
-            tol = tolerances.get(metric, DEFAULT_TOLERANCE)
+            tol = tolerances.get(metric, tolerances.get(_BASE.get(metric, metric), DEFAULT_TOLERANCE))
             if not abs(a - b) <= tol:
                 problems.append(f"{where}: {metric} moved from {b:.6g} to {a:.6g} (|change| {abs(a - b):.3g} > tolerance {tol:.3g})")
         if measured == 0:
