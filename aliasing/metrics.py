@@ -123,13 +123,18 @@ def resolvable_mask(duv, checks, mask) -> np.ndarray:
     return mask & (check_width_px(duv, checks) >= RESOLVABLE_PX)
 
 
-def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str = DEFAULT_PIXEL_SET) -> dict:
+def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str = DEFAULT_PIXEL_SET, covered=None) -> dict:
     """{metric: why} for the metrics that have no pixel of ``mask`` (the pixels of ``pixel_set``)
-    to measure (and are therefore NaN)."""
+    to measure (and are therefore NaN); ``covered``: whether any pixel shows a surface at all
+    (default: whether ``mask`` holds any)."""
     out = {}
     if not np.any(mask):
-        why = ("no covered pixel (the surface is not in view)" if pixel_set == "all" else
-               f"no pixel in the {pixel_set} set (no surface in view{', or only its edges' if pixel_set == 'interior' else ''})")
+        if not (np.any(mask) if covered is None else covered):
+            why = "no covered pixel (the surface is not in view)"
+        elif pixel_set == "edges":
+            why = "no pixel in the edges set (no silhouette or object boundary in view)"
+        else:
+            why = f"no pixel in the {pixel_set} set (only the surface's edges are in view)"
         for m in METRICS:
             if METRICS[m].per_pixel_set:  # uv_error is a property of the interpolation, not of the pixels shown
                 out[m] = why
@@ -430,7 +435,7 @@ def measure(names, image, reference, fragments, cells, *, pixel_sets=(DEFAULT_PI
         for n in names:
             if METRICS[n].per_pixel_set or s == DEFAULT_PIXEL_SET:
                 row[metric_column(n, s)] = METRICS[n].compute(inputs)
-        empty = nothing_to_measure(sel, under, resolv, pixel_set=s)
+        empty = nothing_to_measure(sel, under, resolv, pixel_set=s, covered=bool(row["covered_px"]))
         if moving is not None and "flicker" in names:
             common = moving_in_set()[2]
             row[metric_column("flicker_px", s)] = int(common.sum())
