@@ -13,6 +13,9 @@ A scene file looks like ``studies/oblique_plane.toml``::
     size = 256
     checks = 8
 
+    # or an image: kind = "skimage" with image = "brick" (grass, gravel, text, astronaut: scikit-image's
+    # bundled photographs, encoding = "srgb" by default or "linear"), or kind = "file" with path = "my.png"
+
     [[objects]]
     type = "checker_plane"
     texture = "checker"
@@ -45,11 +48,11 @@ from aliasing.filters import FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
 from aliasing.render import method_names
-from aliasing.texture import Texture, checkerboard, read_texture
+from aliasing.texture import BUNDLED_IMAGES, Texture, bundled_image, checkerboard, read_texture
 from aliasing.texture.colour_space import ENCODINGS
 from aliasing.texture.wrap import WRAP_MODES
 
-__all__ = ["Scene", "SceneObject", "RenderSettings", "load_scene", "parse_scene", "OBJECT_TYPES"]
+__all__ = ["Scene", "SceneObject", "RenderSettings", "load_scene", "parse_scene", "parse_texture", "OBJECT_TYPES"]
 
 OBJECT_TYPES = ("checker_plane", "grid", "plane", "mesh", "cylinder", "sphere", "cube", "file")
 
@@ -203,6 +206,7 @@ def _camera(ctx: _Ctx, t: dict) -> Camera:
 _TEX_KEYS = {
     "checker": ("kind", "size", "checks", "colors", "encoding", "wrap", "border"),
     "file": ("kind", "path", "encoding", "wrap", "border"),
+    "skimage": ("kind", "image", "encoding", "wrap", "border"),
 }
 
 
@@ -236,6 +240,11 @@ def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
                 ctx.fail(f"{where}.colors", f"must be two colours [[r, g, b], [r, g, b]], got {len(colors)}")
             encoding = ctx.choice(t, "encoding", where, ENCODINGS, "linear")
             tex = checkerboard(size, checks, colors, encoding=encoding, wrap=wrap)
+        elif kind == "skimage":
+            if "image" not in t:
+                ctx.fail(f"{where}.image", f"is required: one of scikit-image's bundled images {', '.join(BUNDLED_IMAGES)}")
+            image = ctx.choice(t, "image", where, BUNDLED_IMAGES, None)
+            tex = bundled_image(image, encoding=ctx.choice(t, "encoding", where, ENCODINGS, "srgb"), wrap=wrap)
         else:
             if not isinstance(t.get("path"), str):
                 ctx.fail(f"{where}.path", "is required: the image file to read (PNG, EXR, TIFF)")
@@ -397,6 +406,12 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18), bound=limits.MAX_COLOUR),
         options=options,
     )
+
+
+def parse_texture(table: dict, *, name: str = "texture", source: str = "<texture>", base: Path | str = ".") -> Texture:
+    """One ``[textures.NAME]`` table (kind "checker", "skimage" or "file") as a `Texture`,
+    validated as in a scene file (a study's ``[textures.NAME]`` tables go through here too)."""
+    return _texture(_Ctx(source), name, table, Path(base))
 
 
 def parse_scene(data: dict, *, source: str = "<scene>", base: Path | str = ".") -> Scene:

@@ -12,7 +12,7 @@ import time
 import numpy as np
 
 from aliasing import __version__
-from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
+from aliasing.metrics import measure
 from aliasing.raster import rasterize
 from aliasing.filters import get_descriptor
 from aliasing.jit import compile_log
@@ -21,7 +21,7 @@ from aliasing.render import render
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 4
+CACHE_VERSION = 5  # 5: metrics over pixel sets (interior by default), texture axis, flip
 
 
 def environment() -> dict:
@@ -31,12 +31,24 @@ def environment() -> dict:
             "machine": platform.machine()}
 
 
+def _texture_identity(study, scenario: dict):
+    """What a scenario's texture is made of: nothing beyond the axes for the checker, else its
+    table and the SHA-256 of the file it reads."""
+    from aliasing.study.spec import CHECKER, texture_table
+
+    name = scenario.get("texture", CHECKER)
+    if name == CHECKER:
+        return None
+    return {"table": texture_table(study, name), "sha256": study.texture_digests.get(name)}
+
+
 def cell_key(study, scenario: dict, fspec) -> str:
     """Content hash of everything a cell's result depends on."""
     blob = json.dumps({"v": CACHE_VERSION, "aliasing": __version__, "scene": study.scene, "scenario": scenario,
                        "filter": fspec.name, "options": str(fspec.options), "metrics": list(study.metrics),
                        "flicker_frames": study.flicker_frames if "flicker" in study.metrics else 0,
-                       "repeats": study.repeats}, sort_keys=True)
+                       "repeats": study.repeats, "pixel_sets": list(study.pixel_sets),
+                       "texture": _texture_identity(study, scenario)}, sort_keys=True)
     return hashlib.sha256(blob.encode()).hexdigest()[:20]
 
 
@@ -62,17 +74,27 @@ def _frame(scene, fspec, frags, diagnostics: bool = False):
     return render(scene, filter_name=name, options=None if fspec is None else fspec.options, fragments=frags, diagnostics=diagnostics)
 
 
-def scenario_data(scene: dict, scenario: dict, *, resolution: int | None = None, background=(0.0, 0.0, 0.0)) -> dict:
+def scenario_data(scene: dict, scenario: dict, *, resolution: int | None = None, background=(0.0, 0.0, 0.0),
+                  textures: dict | None = None) -> dict:
     """One scenario as a scene mapping (the parsed-TOML form `aliasing.scene.parse_scene` reads):
-    the study's camera (``[scene]`` of the study file: fov_y, plane_size, repeats), a checker
-    texture and the checker plane at the scenario's distance, obliquity and rotation. The one
-    scenario builder: studies render it at the scenario's resolution on black, the report at its
+    the study's camera (``[scene]`` of the study file: fov_y, plane_size, repeats), the scenario's
+    texture (``scenario["texture"]``: the checker of its texture_size and checks, else the fixed
+    texture of that name: a table of ``textures``, the study's ``[textures.NAME]``, or a bundled
+    scikit-image photograph) and the plane at the scenario's distance, obliquity and rotation. The
+    one scenario builder: studies render it at the scenario's resolution on black, the report at its
     own resolution on the display grey (and hands the mapping to its views' child process)."""
+    from aliasing.study.spec import CHECKER
+
     res = int(resolution or scenario["resolution"])
+    tname = scenario.get("texture", CHECKER)
+    if tname == CHECKER:
+        table = {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}
+    else:
+        table = dict((textures or {}).get(tname, {"kind": "skimage", "image": tname}))
     return {"camera": {"position": [0.0, 0.0, 0.0], "target": [0.0, 0.0, 1.0], "up": [0.0, 1.0, 0.0], "fov_y": float(scene["fov_y"]),
                        "resolution": [res, res], "near": 0.01, "far": 1000.0},
-            "textures": {"checker": {"kind": "checker", "size": int(scenario["texture_size"]), "checks": int(scenario["checks"])}},
-            "objects": [{"type": "checker_plane", "texture": "checker", "size": float(scene["plane_size"]), "repeats": float(scene["repeats"]),
+            "textures": {tname: table},
+            "objects": [{"type": "checker_plane", "texture": tname, "size": float(scene["plane_size"]), "repeats": float(scene["repeats"]),
                          "distance": float(scenario["distance"]), "obliquity": float(scenario["obliquity"]),
                          "rotation": float(scenario.get("rotation", 0.0)), "subdivisions": int(scenario.get("subdivisions", 1))}],
             "render": {"filter": "bilinear", "interpolation": scenario.get("interpolation", "perspective"), "background": list(background)}}
@@ -82,7 +104,7 @@ def scenario_scene(study, scenario: dict, **kw):
     """The `Scene` of one scenario (`scenario_data`, parsed)."""
     from aliasing.scene import parse_scene
 
-    return parse_scene(scenario_data(study.scene, scenario, **kw), source="<study scenario>")
+    return parse_scene(scenario_data(study.scene, scenario, textures=study.textures, **kw), source="<study scenario>")
 
 
 def scenario_fragments(study, scenario: dict, *, full: bool = False):
@@ -140,7 +162,8 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     a compilation during the one-shot reference timing is caught and timed again.
     """
     scene, frags, plan = scenario_fragments(study, scenario, full=full)
-    cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
+    cam, mesh = scene.camera, scene.objects[0].mesh
+    tex = scene.textures[scene.objects[0].texture]
     raster_kw = _raster_kw(plan, scenario)
     meshes = [mesh]
     interp = raster_kw["interpolation"]
@@ -157,12 +180,6 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
     ref, t_ref = _timed_once(lambda: _frame(scene, None, frags).image)
-    m = frags.mask
-    # uv units per pixel along the plane, for the masks (the checker has `checks` cells per texture)
-    duv = frags.duv * 1.0
-    per_tex = (scenario["checks"], scenario["checks"])
-    under = undersampled_mask(duv, per_tex, m)
-    resolv = resolvable_mask(duv, per_tex, m)
     # flicker: frames under sub-pixel motion, and the reference's
     shifts = [(0.0, 0.0)] + [((k * 0.37) % 1.0, (k * 0.61) % 1.0) for k in range(1, study.flicker_frames)]
     moving = None
@@ -172,7 +189,6 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
             moved = dataclasses.replace(scene, camera=_shifted(cam, s, scenario["distance"]))
             f2 = rasterize(meshes, moved.camera, **raster_kw)  # (the same interpolation as the frame)
             moving.append((moved, f2, _frame(moved, None, f2).image))
-        common = np.logical_and.reduce([mv[1].mask for mv in moving])
     rows = []
     for fspec in filters:
         frame = _frame(scene, fspec, frags, diagnostics=True)
@@ -182,21 +198,16 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
             best = min(best, _frame(scene, fspec, frags).timings["shade"])
         row = dict(scenario)
         row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
-                   pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
-        def motion(fspec=fspec):
-            if moving is None:
-                return [], [], np.zeros_like(m)
-            return [_frame(mv[0], fspec, mv[1]).image for mv in moving], [mv[2] for mv in moving], common
+                   encoding=tex.encoding, texture_width=tex.width, texture_height=tex.height)
 
-        inputs = MetricInputs(image, ref, m, under, resolv, motion, uv_error)
-        for name in study.metrics:  # the registry (aliasing.metrics.METRICS) computes each
-            row[name] = METRICS[name].compute(inputs)
-        if moving is not None:
-            row["flicker_px"] = int(common.sum())
-        empty = nothing_to_measure(m, under, resolv)
-        if moving is not None and not common.any():
-            empty.setdefault("flicker", "no pixel covered in every moving frame")
-        row["notes"] = "; ".join(f"{k}: NaN, {why}" for k, why in empty.items() if k in study.metrics)
+        def motion(fspec=fspec):
+            return ([_frame(mv[0], fspec, mv[1]).image for mv in moving], [mv[2] for mv in moving],
+                    [mv[1].object_id for mv in moving])
+
+        # the metrics over each pixel set (aliasing.metrics.measure: the registry and the one set rule),
+        # with the pattern's cells (checks or texels) for the under-sampled and resolvable pixels
+        row.update(measure(study.metrics, image, ref, frags, tex.cell_counts, pixel_sets=study.pixel_sets,
+                           moving=motion if moving is not None else None, uv_error=uv_error))
         lod = diag.get("lod", diag.get("lod_u"))
         row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
         tx = diag.get("texels")

@@ -11,9 +11,18 @@
     distance = [2, 4, 8]        # or { geometric = [1, 64, 7] }: start, stop, count
     obliquity = [0, 60, 80, 85, 89]
     rotation = [0, 30]
-    texture_size = [256]
-    checks = [16]
+    texture_size = [256]        # the checker's texels per side
+    checks = [16]               # the checker's checks per side
     resolution = [128]
+    texture = ["checker", "brick", "brick_linear"]   # default ["checker"]: see [textures]
+
+    [textures.brick_linear]     # optional: textures by name, as in a scene file's [textures.NAME]
+    kind = "skimage"            # scikit-image's bundled brick, grass, gravel, text, astronaut
+    image = "brick"
+    encoding = "linear"         # default "srgb"
+    [textures.mine]
+    kind = "file"               # any image OpenImageIO reads; relative to the study file
+    path = "my_photo.png"
 
     [[filters]]                 # a name, or a table with options and a label
     name = "trilinear"
@@ -24,11 +33,22 @@
 
     [metrics]
     compute = ["aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "flicker"]
+    pixel_sets = ["interior", "edges", "all"]   # default ["interior"]
     flicker_frames = 4
     repeats = 3                 # timing: best of this many
 
     [tolerances]                # for `aliasing check`: absolute, per metric
     aliasing_error = 1e-6
+
+Textures: ``checker`` is the analytic checkerboard of the ``texture_size`` and ``checks`` axes;
+every other name is a fixed texture: one of scikit-image's bundled photographs by its name
+(``brick``, ``grass``, ``gravel``, ``text``, ``astronaut``, sRGB-encoded) or a ``[textures.NAME]``
+table. A fixed texture's scenarios do not cross the ``texture_size`` and ``checks`` axes; their rows
+carry 0 there (and the texture's own ``texture_width``/``texture_height``).
+
+Pixel sets (`aliasing.pixel_sets`): the table's metric columns count the ``interior`` pixels
+(covered, away from every silhouette); ``pixel_sets`` adds columns over the other sets, suffixed
+(``rmse_edges``, ``pixels_edges``; ``rmse_all`` ...). Listing ``interior`` changes nothing.
 """
 
 from __future__ import annotations
@@ -45,15 +65,19 @@ from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.metrics import get_metric, metric_names
+from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS
 from aliasing.render import method_names
+from aliasing.texture import BUNDLED_IMAGES
 
-__all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError"]
+__all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError", "CHECKER", "texture_table"]
 
 #: Every metric a study can compute (the registry: `aliasing.metrics.METRICS`).
 METRICS = tuple(metric_names())
-AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation")
+AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation", "texture")
 _AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128],
-                  "subdivisions": [1], "interpolation": ["perspective"]}
+                  "subdivisions": [1], "interpolation": ["perspective"], "texture": ["checker"]}
+#: The texture axis's name for the analytic checkerboard of the texture_size and checks axes.
+CHECKER = "checker"
 _INTEGER_AXES = ("texture_size", "checks", "resolution", "subdivisions")
 
 
@@ -79,19 +103,34 @@ class Study:
     repeats: int = 3
     tolerances: dict = field(default_factory=dict)
     save_frames: bool = False
+    pixel_sets: tuple = (DEFAULT_PIXEL_SET,)
+    textures: dict = field(default_factory=dict)
+    texture_digests: dict = field(default_factory=dict)
 
     def scenarios(self) -> list[dict]:
         """Every combination of the axes, as dicts (the study's scenarios)."""
         return list(self.iter_scenarios())
 
     def iter_scenarios(self):
-        """The scenarios one at a time (a study's size is checked before they are listed)."""
+        """The scenarios one at a time (a study's size is checked before they are listed). A
+        fixed texture (any but ``checker``) does not cross the texture_size and checks axes: its
+        scenarios carry 0 there."""
         names = list(self.axes)
-        return (dict(zip(names, combo)) for combo in itertools.product(*(self.axes[n] for n in names)))
+        first = {n: self.axes[n][0] for n in ("texture_size", "checks") if n in self.axes}
+        for combo in itertools.product(*(self.axes[n] for n in names)):
+            s = dict(zip(names, combo))
+            if s.get("texture", CHECKER) != CHECKER:
+                if any(s[n] != v for n, v in first.items()):
+                    continue
+                s.update({n: 0 for n in first})
+            yield s
 
     @property
     def n_scenarios(self) -> int:
-        return math.prod(len(v) for v in self.axes.values())
+        tex = self.axes.get("texture", [CHECKER])
+        others = math.prod(len(v) for n, v in self.axes.items() if n not in ("texture", "texture_size", "checks"))
+        crossed = math.prod(len(self.axes.get(n, [0])) for n in ("texture_size", "checks"))
+        return others * (tex.count(CHECKER) * crossed + len(tex) - tex.count(CHECKER))
 
     @property
     def n_cells(self) -> int:
@@ -104,6 +143,13 @@ def _fail(src, where, msg):
 
 def _axis(src, name, value):
     where = f"axes.{name}"
+    if name == "texture":
+        if not isinstance(value, list) or not value or any(not isinstance(v, str) or not v for v in value):
+            _fail(src, where, f"must be a non-empty list of texture names (\"checker\", {', '.join(BUNDLED_IMAGES)} or a "
+                              f"[textures.NAME] table), got {value!r}")
+        if len(set(value)) != len(value):
+            _fail(src, where, f"names a texture twice: {value}")
+        return list(value)
     if name == "interpolation":
         if not isinstance(value, list) or not value or any(not isinstance(v, str) or v not in ("perspective", "affine") for v in value):
             _fail(src, where, f"must be a list of \"perspective\" and/or \"affine\", got {value!r}")
@@ -164,8 +210,43 @@ def _names(src, where, value, what):
     return value
 
 
-def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> Study:
-    allowed = ("scene", "axes", "filters", "metrics", "tolerances", "output")
+def texture_table(study, name: str) -> dict:
+    """The scene-file table (`aliasing.scene.parse_texture`) of the study's fixed texture ``name``:
+    its ``[textures.NAME]`` table, else the bundled scikit-image photograph of that name."""
+    if name in study.textures:
+        return dict(study.textures[name])
+    return {"kind": "skimage", "image": name}
+
+
+def _textures(src, data, base: Path):
+    """The [textures.NAME] tables (file paths made absolute), each parsed once to refuse a bad one
+    here, and the SHA-256 of every file they read (a changed file is a changed cell)."""
+    import hashlib
+
+    from aliasing.scene import parse_texture
+
+    tables, digests = {}, {}
+    for tname, t in _table(src, data, "textures", "[textures.NAME] tables").items():
+        where = f"textures.{tname}"
+        if tname == CHECKER:
+            _fail(src, where, "is the axes' own checkerboard (texture_size, checks); give your texture another name")
+        if not isinstance(t, dict):
+            _fail(src, where, f"must be a table (kind = \"skimage\" or \"file\", ...), got {t!r}")
+        t = dict(t)
+        if t.get("kind") == "file" and isinstance(t.get("path"), str) and not Path(t["path"]).is_absolute():
+            t["path"] = str((base / t["path"]).resolve())
+        try:
+            parse_texture(t, name=tname, source=src)
+        except AliasingError as e:
+            raise StudyError(str(e)) from None
+        if t.get("kind") == "file":
+            digests[tname] = hashlib.sha256(Path(t["path"]).read_bytes()).hexdigest()
+        tables[tname] = t
+    return tables, digests
+
+
+def parse_study(data: dict, *, source: str = "<study>", name: str = "study", base: Path | str = ".") -> Study:
+    allowed = ("scene", "axes", "filters", "metrics", "tolerances", "output", "textures")
     for key in data:
         if key not in allowed:
             _fail(source, key, f"is not a known section{suggest(key, allowed)}; valid: {', '.join(allowed)}")
@@ -187,6 +268,12 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         if key not in AXES:
             _fail(source, f"axes.{key}", f"is not a known axis{suggest(key, AXES)}; valid: {', '.join(AXES)}")
     axes = {n: _axis(source, n, axes_in.get(n, _AXIS_DEFAULTS[n])) for n in AXES}
+    textures, digests = _textures(source, data, Path(base))
+    for t in axes["texture"]:
+        if t != CHECKER and t not in textures and t not in BUNDLED_IMAGES:
+            known = [CHECKER, *BUNDLED_IMAGES, *textures]
+            _fail(source, "axes.texture", f"names no texture: {t!r}{suggest(t, known)}; valid: {', '.join(known)} "
+                                          f"(or add a [textures.{t}] table)")
     filters = []
     methods = method_names()
     raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])
@@ -219,10 +306,16 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")
     if all(f.name == "reference" for f in filters):
         _fail(source, "filters", "names only the reference, which every metric compares against; add a filter (e.g. name = \"trilinear\")")
-    met = _table(source, data, "metrics", "compute, flicker_frames, repeats, save_frames")
+    met_keys = ["compute", "flicker_frames", "repeats", "save_frames", "pixel_sets"]
+    met = _table(source, data, "metrics", ", ".join(met_keys))
     for key in met:
-        if key not in ("compute", "flicker_frames", "repeats", "save_frames"):
-            _fail(source, f"metrics.{key}", f"is not a known key{suggest(key, ['compute', 'flicker_frames', 'repeats', 'save_frames'])}")
+        if key not in met_keys:
+            _fail(source, f"metrics.{key}", f"is not a known key{suggest(key, met_keys)}")
+    sets = _names(source, "metrics.pixel_sets", met.get("pixel_sets", [DEFAULT_PIXEL_SET]), "pixel sets")
+    for p in sets:
+        if p not in PIXEL_SETS:
+            _fail(source, "metrics.pixel_sets", f"names an unknown pixel set {p!r}{suggest(p, PIXEL_SETS)}; valid: {', '.join(PIXEL_SETS)}")
+    sets = tuple([DEFAULT_PIXEL_SET] + [p for p in dict.fromkeys(sets) if p != DEFAULT_PIXEL_SET])
     compute = _names(source, "metrics.compute", met.get("compute", [m for m in METRICS if get_metric(m).default]), "metric names")
     if not compute:
         _fail(source, "metrics.compute", f"must name at least one metric, e.g. [\"rmse\"]; valid: {', '.join(METRICS)}")
@@ -239,13 +332,14 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
     if not isinstance(met.get("save_frames", False), bool):
         _fail(source, "metrics.save_frames", f"must be true or false, got {met['save_frames']!r}")
     tol = _table(source, data, "tolerances", "metric = absolute tolerance")
+    suffixed = tuple(f"{m}_{p}" for m in METRICS for p in PIXEL_SETS if p != DEFAULT_PIXEL_SET)
     for key, v in tol.items():
-        if key not in METRICS + ("mean_lod", "texels_per_pixel"):
+        if key not in METRICS + suffixed + ("mean_lod", "texels_per_pixel"):
             _fail(source, f"tolerances.{key}", f"is not a metric{suggest(key, METRICS)}")
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
             _fail(source, f"tolerances.{key}", f"must be a number >= 0, got {v!r}")
     return Study(name, scene, axes, tuple(filters), tuple(compute), frames, reps, {k: float(v) for k, v in tol.items()},
-                 bool(met.get("save_frames", False)))
+                 bool(met.get("save_frames", False)), sets, textures, digests)
 
 
 def load_study(path) -> Study:
@@ -257,4 +351,4 @@ def load_study(path) -> Study:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
         raise StudyError(f"{p}: malformed TOML: {e}; check the quoting and brackets there") from None
-    return parse_study(data, source=str(p), name=p.stem)
+    return parse_study(data, source=str(p), name=p.stem, base=p.parent)

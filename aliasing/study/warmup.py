@@ -71,7 +71,7 @@ def prepare(study) -> None:
 
     compile_log()
     _, _, (scene, frags, _plan) = _mini_fragments(study)
-    tex = scene.textures["checker"]
+    tex = scene.textures[scene.objects[0].texture]
     tex.mip(True).packed(1)  # builds level 1: the 2x2 box kernel
     n_chunks(1)
     idx = frags.pixel_indices()

@@ -22,7 +22,7 @@ def read_image(path) -> tuple[np.ndarray, str]:
     """Pixels (H, W, C) float32 and the encoding OpenImageIO reports ("srgb" or "linear")."""
     p = Path(path)
     if not p.exists():
-        raise TextureError(f"texture file {str(p)!r} does not exist; check the path (relative paths are relative to the scene file)")
+        raise TextureError(f"texture file {str(p)!r} does not exist; check the path (relative paths are relative to the scene or study file)")
     if p.is_dir():
         raise TextureError(f"texture file {str(p)!r} is a directory; give an image file")
     if p.stat().st_size == 0:

@@ -103,6 +103,15 @@ class Texture:
     def border_linear(self) -> np.ndarray:
         return np.asarray(self.border, dtype=np.float64)
 
+    @property
+    def cell_counts(self) -> tuple:
+        """(n_u, n_v): cells of the piecewise-constant pattern per texture along u and v (the
+        shape of `cells`): the analytic checker's checks, else the texels (W, H). A pixel is
+        under-sampled when a cell is narrower than it (`aliasing.metrics.undersampled_mask`)."""
+        if self.analytic is None:
+            return self.width, self.height
+        return tuple(int(n) for n in self.analytic.checks)
+
     def cells(self) -> np.ndarray:
         """The piecewise-constant pattern (rows, cols, C) in linear light that this texture
         stands for: the analytic checker's n_v x n_u checks when known, else the texels."""
