@@ -21,7 +21,9 @@ COMPONENTS = {
     "views": ("the 3D footprint views", ("pyvista", "vtk"), "pip install -e ."),
     "html": ("the views' interactive vtk.js page (--html, and the report's interactive views)",
              ("trame_pyvista", "trame_vtk", "trame", "nest_asyncio2"), "pip install -e ."),
-    "gl": ("the OpenGL peer (moderngl on Mesa llvmpipe)", ("moderngl",), "pip install -e '.[bench]'"),
+    "gl": ("the gl: peer methods (OpenGL through moderngl on Mesa llvmpipe)", ("moderngl",), "pip install -e '.[peers]'"),
+    "oiio": ("the oiio: peer methods (OpenImageIO's TextureSystem)", ("OpenImageIO",), "pip install -e ."),
+    "mitsuba": ("the mitsuba: peer methods (Mitsuba 3)", ("mitsuba",), "pip install -e '.[peers]'"),
 }
 
 

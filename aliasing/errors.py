@@ -20,6 +20,7 @@ __all__ = [
     "ResultsError",
     "ReportError",
     "OutputError",
+    "AlignmentError",
     "ViewError",
     "SchedulerError",
     "suggest",
@@ -77,6 +78,11 @@ class SchedulerError(AliasingError, ConnectionError):
 class OutputError(AliasingError, OSError):
     """An output file cannot be written where it was asked for (missing or read-only folder, a
     folder in the file's place, a file in a folder's place)."""
+
+
+class AlignmentError(AliasingError, ValueError):
+    """A frame made elsewhere (a peer's, or one given to ``aliasing score``) does not line up with
+    the scene: wrong size, mirrored, flipped, shifted, sRGB-encoded (`aliasing.alignment`)."""
 
 
 def suggest(name: str, valid) -> str:

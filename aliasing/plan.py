@@ -26,7 +26,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from aliasing.errors import AliasingError
-from aliasing.filters import get_descriptor
+from aliasing.methods import describe
 
 __all__ = ["Effect", "Plan", "PlanError", "make_plan", "EFFECTS", "REFERENCE_COST"]
 
@@ -142,7 +142,7 @@ def make_plan(scene, *, filter_name: str | None = None, diagnostics: bool = Fals
     eff.append(Effect("z_buffer", not single, "one flat plane or grid: no two fragments can overlap" if single else
                       f"{len(scene.objects)} objects or a general mesh: fragments may overlap", "0" if single else f"~{px} depth tests"))
     # footprints, pyramids and tables: what the filter's descriptor says it reads
-    desc = None if name == "reference" else get_descriptor(name)
+    desc = None if name == "reference" else describe(name)
     need_j = desc is not None and (desc.footprint or diagnostics)
     why = ("the reference integrates the exact projective map" if desc is None else f"{name} ignores the footprint") if not need_j else \
         (f"{name} chooses levels from the Jacobian" if desc.footprint else "diagnostics asked for")

@@ -1,55 +1,22 @@
-"""Rendering a scene: rasterize, then shade every covered pixel through the chosen filter."""
+"""Rendering a scene: rasterize, then shade every covered pixel through the chosen filter, or hand
+the scene to a peer (`aliasing.methods`); every method's frame is made here."""
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from aliasing.filters import filter_names, get_descriptor
+from aliasing.filters import get_descriptor
 from aliasing.footprint import global_triangles
+from aliasing.frame import Frame
+from aliasing.methods import check_method, check_options, method_names, parse_method, require_method
 from aliasing.raster import Fragments, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
-__all__ = ["Frame", "render", "shade", "method_names", "check_method"]
-
-
-def method_names() -> list[str]:
-    """What ``render`` accepts as a method: every registered filter and the ground-truth reference."""
-    return filter_names() + ["reference"]
-
-
-def check_method(name: str) -> str:
-    """``name`` if it is a filter or "reference", else a FilterError listing the valid ones."""
-    if name == "reference":
-        return name
-    if isinstance(name, str) and name in filter_names():
-        return name
-    from aliasing.errors import FilterError, suggest
-
-    valid = method_names()
-    raise FilterError(f"unknown filter {name!r}{suggest(name, valid) if isinstance(name, str) else ''}; valid: {', '.join(valid)}")
-
-
-@dataclass(frozen=True, eq=False)
-class Frame:
-    """A rendered frame: linear-light RGB (H, W, 3) float64, the fragments it came from and the
-    wall time of each stage in seconds."""
-
-    image: np.ndarray
-    fragments: Fragments
-    filter: str
-    timings: dict = field(default_factory=dict)
-    counters: dict = field(default_factory=dict)
-    plan: object = None
-    diagnostics: dict = field(default_factory=dict)
-
-    @property
-    def mask(self) -> np.ndarray:
-        return self.fragments.mask
+__all__ = ["Frame", "render", "shade", "method_names", "check_method", "own_bilinear", "check_peer_frame"]
 
 
 def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None,
@@ -91,8 +58,36 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     return image
 
 
+def own_bilinear(scene, fragments: Fragments, *, flip_u: bool = False, flip_v: bool = False) -> np.ndarray:
+    """Our bilinear image of ``scene`` from ``fragments``, optionally with u or v reversed
+    (u -> 1 - u, v -> 1 - v: the texture mirrored about its centre, texel centres onto texel
+    centres): what `aliasing.alignment` compares a frame made elsewhere with."""
+    frags = fragments
+    if flip_u or flip_v:
+        import dataclasses
+
+        uv = fragments.uv.copy()
+        for k, flip in ((0, flip_u), (1, flip_v)):
+            if flip:
+                uv[..., k][fragments.mask] = 1.0 - uv[..., k][fragments.mask]
+        frags = dataclasses.replace(fragments, uv=uv)
+    from aliasing.filters import FilterOptions
+
+    return shade(frags, [scene.textures[o.texture] for o in scene.objects], "bilinear", FilterOptions(), scene.render.background)
+
+
+def check_peer_frame(scene, fragments: Fragments, image, coverage, what: str):
+    """`aliasing.alignment.check_aligned` of a frame made elsewhere against our bilinear frame
+    of the scene and its u- and v-flipped variants; raises AlignmentError naming the mismatch."""
+    from aliasing.alignment import check_aligned
+
+    variants = {"texture v flipped": own_bilinear(scene, fragments, flip_v=True),
+                "texture u flipped": own_bilinear(scene, fragments, flip_u=True)}
+    return check_aligned(image, own_bilinear(scene, fragments), fragments.mask, coverage=coverage, variants=variants, what=what)
+
+
 def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None,
-           plan=None, options=None, fragments: Fragments | None = None, diagnostics: bool = False) -> Frame:
+           plan=None, options=None, fragments: Fragments | None = None, diagnostics: bool = False, check: bool = True) -> Frame:
     """Render a `Scene` with its render settings (``filter_name``/``interpolation``/``options``
     override them): the one way a frame is made (the CLI, studies, the report, the views and the
     distortion statistics all call it).
@@ -104,12 +99,23 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     rasterizing again (a study shades every method of a scenario from one rasterization; they must
     be the scene's, with the Jacobian where the filter reads it). ``diagnostics``: fill
     ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order).
+
+    A peer (``gl:...``, ``oiio:...``, ``mitsuba:...``; `aliasing.methods`) draws the same scene
+    itself; a missing peer fails here, before any work, naming the extra. Its frame keeps our
+    fragments (the metrics compare on our coverage) and, with ``check``, must line up with our own
+    bilinear frame of the scene (`check_peer_frame`: coverage, handedness, v direction, pixel
+    centres), else an AlignmentError names the mismatch; ``Frame.alignment`` holds the check.
+    Its timings: "shade" the peer's frame alone, "setup" its context, uploads and MIP builds.
     """
     from aliasing.reference import DEFAULT_SAMPLES, reference_image
 
     settings = scene.render
-    name = check_method(filter_name or settings.filter)  # unknown names fail before any work
+    method = parse_method(filter_name or settings.filter)  # unknown names fail before any work
+    name = method.name
     options = settings.options if options is None else options
+    if method.kind == "peer":  # a missing peer or an option it would ignore fails before any work too
+        require_method(name)
+        check_options(name, options, "render.options")
     meshes = [o.mesh for o in scene.objects]
     textures = [scene.textures[o.texture] for o in scene.objects]
     counters = {}
@@ -129,6 +135,13 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
             t.sat()
     t1 = time.perf_counter()
     diag = {}
+    if method.kind == "peer":
+        peer = method.family.draw(scene, method.mode, frags, options)
+        alignment = check_peer_frame(scene, frags, peer.image, peer.coverage, f"the {name} frame") if check else None
+        counters["reference_pixels"] = 0
+        counters["peer_pixels"] = int(peer.coverage.sum())
+        timings = {"raster": t1 - t0, "shade": peer.timings["shade"], "setup": peer.timings.get("setup", 0.0)}
+        return Frame(np.asarray(peer.image, dtype=np.float64), frags, name, timings, counters, plan, diag, alignment)
     if name == "reference":
         image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
         counters["reference_pixels"] = int(frags.mask.sum())

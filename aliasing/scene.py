@@ -44,7 +44,7 @@ from aliasing.errors import AliasingError, SceneError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
-from aliasing.render import method_names
+from aliasing.methods import check_method, check_options, is_peer, unknown_message
 from aliasing.texture import Texture, checkerboard, read_texture
 from aliasing.texture.colour_space import ENCODINGS
 from aliasing.texture.wrap import WRAP_MODES
@@ -391,8 +391,14 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
         options = FilterOptions.from_mapping(opts, where="render.options")
     except AliasingError as e:
         ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
+    method = t.get("filter", "bilinear")
+    try:
+        method = check_method(method)  # a filter, "reference" or a peer (gl:trilinear ...)
+        check_options(method, options, "render.options")
+    except AliasingError as e:
+        ctx.fail("render.filter", f"is invalid: {e}" if is_peer(method) else unknown_message(method))
     return RenderSettings(
-        filter=ctx.choice(t, "filter", "render", tuple(method_names()), "bilinear"),
+        filter=method,
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
         background=ctx.vector(t, "background", "render", 3, (0.18, 0.18, 0.18), bound=limits.MAX_COLOUR),
         options=options,

@@ -1,4 +1,5 @@
-"""The same scenes drawn by OpenGL on Mesa llvmpipe (moderngl, EGL) and by this project.
+"""The same scenes drawn by OpenGL on Mesa llvmpipe (the gl: methods, `aliasing.peers.gl`) and by
+this project, each frame made by `aliasing.render.render`.
 
 Tolerances, derived:
 - point and bilinear: GL interpolates uv in float32 (relative 6e-8, i.e. 6e-8 x 20 repeats x 512
@@ -19,7 +20,7 @@ import numpy as np
 import pytest
 
 from aliasing.filters import FilterOptions
-from aliasing.peers import GLRenderer, render_gl
+from aliasing.peers import GLRenderer
 from aliasing.render import render
 from aliasing.scene import parse_scene
 
@@ -33,18 +34,17 @@ def scene():
     return parse_scene(data, base=EXAMPLE.parent)
 
 
-@pytest.fixture(scope="module")
-def gl():
-    return GLRenderer(256, 256)
+#: our filter -> the GL state that implements its rule
+CLOSEST = {"point": "gl:nearest", "bilinear": "gl:linear", "mip_nearest": "gl:linear_mipmap_nearest", "trilinear": "gl:trilinear"}
 
 
-def test_the_peer_is_mesa_llvmpipe(gl):
-    assert "llvmpipe" in gl.renderer
+def test_the_peer_is_mesa_llvmpipe():
+    assert "llvmpipe" in GLRenderer(8, 8).renderer
 
 
 @pytest.mark.parametrize("name", ["point", "bilinear"])
-def test_point_and_bilinear_agree_with_opengl(scene, gl, name):
-    ref = render_gl(scene, name, gl)
+def test_point_and_bilinear_agree_with_opengl(scene, name):
+    ref = render(scene, filter_name=CLOSEST[name]).image
     frame = render(scene, filter_name=name)
     m = frame.mask
     d = np.abs(ref[m] - frame.image[m]).max(axis=1)
@@ -52,8 +52,8 @@ def test_point_and_bilinear_agree_with_opengl(scene, gl, name):
 
 
 @pytest.mark.parametrize("name", ["mip_nearest", "trilinear"])
-def test_mip_filters_agree_with_opengl_within_the_lod_approximations_gl_permits(scene, gl, name):
-    ref = render_gl(scene, name, gl)
+def test_mip_filters_agree_with_opengl_within_the_lod_approximations_gl_permits(scene, name):
+    ref = render(scene, filter_name=CLOSEST[name]).image
     m = render(scene, filter_name=name).mask
     env = np.stack([render(scene.with_render(options=FilterOptions(lod_bias=b)), filter_name=name).image[m]
                     for b in (-0.5, -0.25, 0.0, 0.25, 0.5)])

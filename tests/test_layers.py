@@ -9,11 +9,11 @@ ROOT = Path(__file__).resolve().parents[1]
 #: Lowest first. A module may import from its own layer and the ones below.
 LAYERS = [
     ["aliasing", "aliasing.errors", "aliasing.atomic", "aliasing.limits", "aliasing.jit", "aliasing.components"],
-    ["aliasing.camera", "aliasing.texture", "aliasing.geometry", "aliasing.footprint"],
+    ["aliasing.camera", "aliasing.texture", "aliasing.geometry", "aliasing.footprint", "aliasing.alignment"],
     ["aliasing.raster"],
     ["aliasing.filters"],
-    ["aliasing.reference"],
-    ["aliasing.metrics", "aliasing.scene", "aliasing.plan", "aliasing.render", "aliasing.peers", "aliasing.distortion",
+    ["aliasing.reference", "aliasing.frame"],
+    ["aliasing.metrics", "aliasing.scene", "aliasing.plan", "aliasing.render", "aliasing.methods", "aliasing.peers", "aliasing.distortion",
      "aliasing.pixel_footprints"],
     ["aliasing.study"],
     ["aliasing.report"],

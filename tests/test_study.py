@@ -47,9 +47,9 @@ def test_shipped_studies_parse():
         s = load_study(ROOT / "studies" / f"{name}.toml")
         assert s.scenarios()
     default = load_study(ROOT / "studies" / "default.toml")
-    from aliasing.render import method_names
+    from aliasing.methods import method_names
 
-    assert {f.name for f in default.filters} == set(method_names())  # covers every filter
+    assert {f.name for f in default.filters} == set(method_names(peers=False))  # covers every filter of ours
     assert max(default.axes["obliquity"]) >= 85
 
 

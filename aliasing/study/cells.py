@@ -14,7 +14,7 @@ import numpy as np
 from aliasing import __version__
 from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
 from aliasing.raster import rasterize
-from aliasing.filters import get_descriptor
+from aliasing.methods import describe
 from aliasing.jit import compile_log
 from aliasing.render import render
 
@@ -53,7 +53,7 @@ def _shifted(cam, shift, distance):
 def _storage(fname, tex, options) -> int:
     if fname == "reference":
         return tex.nbytes
-    return get_descriptor(fname).storage_bytes(tex, options)
+    return describe(fname).storage_bytes(tex, options)
 
 
 def _frame(scene, fspec, frags, diagnostics: bool = False):
@@ -200,7 +200,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         lod = diag.get("lod", diag.get("lod_u"))
         row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
         tx = diag.get("texels")
-        fixed = None if fspec.name == "reference" else get_descriptor(fspec.name).texels
+        fixed = None if fspec.name == "reference" else describe(fspec.name).texels
         row["texels_per_pixel"] = float(np.mean(tx)) if tx is not None and len(tx) else (fixed if fixed is not None else float("nan"))
         row["storage_bytes"] = _storage(fspec.name, tex, fspec.options)
         row["storage_ratio"] = row["storage_bytes"] / tex.nbytes

@@ -249,6 +249,10 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
     """
     from tqdm import tqdm
 
+    from aliasing.methods import require_method
+
+    for f in study.filters:  # a peer whose extra is missing fails here, before any work, in one line
+        require_method(f.name)
     check_study_size(study, yes)
     if scheduler:
         _check_scheduler(scheduler)

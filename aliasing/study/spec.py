@@ -45,7 +45,7 @@ from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.metrics import get_metric, metric_names
-from aliasing.render import method_names
+from aliasing.methods import check_method, check_options, is_peer, method_names, unknown_message
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError"]
 
@@ -188,8 +188,8 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
             _fail(source, f"axes.{key}", f"is not a known axis{suggest(key, AXES)}; valid: {', '.join(AXES)}")
     axes = {n: _axis(source, n, axes_in.get(n, _AXIS_DEFAULTS[n])) for n in AXES}
     filters = []
-    methods = method_names()
-    raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])
+    methods = method_names(peers=False)
+    raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])  # default: our own filters (peers are optional)
     if not isinstance(raw, list) or not raw:
         _fail(source, "filters", "must be a non-empty list of [[filters]] tables")
     for k, f in enumerate(raw):
@@ -207,13 +207,16 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
         for key in f:
             if key not in ("name", "options", "label"):
                 _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
-        if f["name"] not in methods:
-            _fail(source, f"{where}.name", f"must be one of {', '.join(methods)}, got {f['name']!r}{suggest(f['name'], methods)}")
+        try:
+            name = check_method(f["name"])  # a filter, "reference" or a peer (gl:aniso16, oiio:trilinear, mitsuba:spp64)
+        except AliasingError as e:
+            _fail(source, f"{where}.name", f"is invalid: {e}" if is_peer(f["name"]) else unknown_message(f["name"]))
         try:
             opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
+            check_options(name, opts, f"{where}.options")
         except AliasingError as e:
             raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
-        filters.append(FilterSpec(f["name"], opts, str(f.get("label", ""))))
+        filters.append(FilterSpec(name, opts, str(f.get("label", ""))))
     keys = [f.key for f in filters]
     if len(set(keys)) != len(keys):
         _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")

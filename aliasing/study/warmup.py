@@ -42,11 +42,11 @@ def miniature(study):
 def units_for(study) -> list[tuple]:
     """The study's methods in compile groups (filters sharing a descriptor's ``compile_group``
     share kernels; the reference is its own), costliest first, to spread over processes."""
-    from aliasing.filters import get_descriptor
+    from aliasing.methods import describe
 
     groups, cost = {}, {}
     for name in dict.fromkeys([f.name for f in study.filters if f.name != "reference"]):
-        d = get_descriptor(name)
+        d = describe(name)  # a peer's group is its family (nothing of ours to compile; it starts its renderer)
         groups.setdefault(d.compile_group, []).append(name)
         cost[d.compile_group] = max(cost.get(d.compile_group, 0.0), d.compile_cost)
     out = [(tuple(g), cost[k]) for k, g in groups.items()] + [(("reference",), _REFERENCE_COST)]

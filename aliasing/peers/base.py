@@ -1,0 +1,120 @@
+"""What a peer family is: `PeerFamily` (a prefix, its modes, the optional component it needs and
+how it draws a scene) and `PeerImage` (what a draw returns). `aliasing.methods` registers the
+families; `aliasing.render.render` turns a `PeerImage` into a `Frame`.
+
+A peer draws the scene's own meshes, camera and textures (no resampling of this project's
+frames): it receives this project's rasterization (``fragments``) only for what the peer's API
+takes per pixel (OpenImageIO's lookups take uv and the Jacobian) and never for coverage, which the
+peer decides itself and `aliasing.alignment` checks against ours.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from aliasing.errors import FilterError
+
+__all__ = ["PeerFamily", "PeerImage", "MethodInfo", "composite"]
+
+
+@dataclass(frozen=True, eq=False)
+class PeerImage:
+    """A peer's frame: ``image`` linear-light (H, W, 3) float64, row 0 at the top, the scene's
+    background where ``coverage`` (bool (H, W): pixels the peer drew) is False; ``timings`` in
+    seconds: "setup" (contexts, uploads, MIP builds) and "shade" (the frame itself)."""
+
+    image: np.ndarray
+    coverage: np.ndarray
+    timings: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class MethodInfo:
+    """What the toolkit knows about a method that is not one of our filters: the fields of
+    `aliasing.filters.FilterDescriptor` the planner, the study and the report read."""
+
+    name: str
+    summary: str = ""
+    citation: str = ""
+    module: str = ""
+    reads: frozenset = frozenset()
+    storage: str = "1"
+    #: storage against the texture as a number (the closed form: a peer's own arrays are not visible)
+    storage_ratio: float = 1.0
+    cost: float = 1.0
+    texels: float | None = None
+    diagnostics: tuple = ()
+    maps: tuple = ()
+    compile_group: str = ""
+    compile_cost: float = 0.0
+    shade: Callable | None = None
+    family: str = ""
+
+    @property
+    def footprint(self) -> bool:
+        return "footprint" in self.reads
+
+    def storage_bytes(self, texture, options) -> int:
+        return int(round(texture.nbytes * self.storage_ratio))
+
+
+@dataclass(frozen=True)
+class PeerFamily:
+    """A family of peer methods named ``PREFIX:MODE``.
+
+    ``parse(mode_text) -> mode`` refuses an unknown spelling with a `FilterError` listing the valid
+    ones; ``draw(scene, mode, fragments, options) -> PeerImage``; ``describe(mode) -> MethodInfo``;
+    ``modes``: the canonical names listed by `aliasing.methods.method_names`; ``grammar``: one
+    line saying how modes are spelled; ``component``: the `aliasing.components` feature whose
+    modules ``draw`` imports; ``options``: the `FilterOptions` fields the family honours (a
+    study or scene setting any other away from its default is refused, not silently ignored).
+    """
+
+    prefix: str
+    summary: str
+    component: str
+    modes: tuple
+    grammar: str
+    parse: Callable
+    draw: Callable
+    describe: Callable
+    options: tuple = ()
+
+
+def composite(rgb: np.ndarray, coverage: np.ndarray, background) -> np.ndarray:
+    """(H, W, 3) float64: ``rgb`` where covered, ``background`` elsewhere."""
+    out = np.empty(coverage.shape + (3,))
+    out[...] = np.asarray(background, dtype=np.float64)
+    out[coverage] = rgb[coverage]
+    return out
+
+
+def one_texture(scene, family: str):
+    """The textures of the scene's objects, in object order (every peer draws each object with its own)."""
+    return [scene.textures[o.texture] for o in scene.objects]
+
+
+def check_wrap(texture, supported: dict, method: str) -> str:
+    """The peer's spelling of ``texture.wrap``, or a FilterError naming what the peer lacks."""
+    if texture.wrap not in supported:
+        raise FilterError(f"{method} cannot reproduce the texture wrap mode {texture.wrap!r} (it supports "
+                          f"{', '.join(supported)}); give the texture one of those, or use this project's filters")
+    return supported[texture.wrap]
+
+
+def integer_suffix(text: str, prefix: str, lo: int, hi: int, method: str, valid: str) -> int | None:
+    """N of ``prefix`` + N (an integer in [lo, hi]) in ``text``; None if ``text`` does not start with prefix."""
+    if not text.startswith(prefix):
+        return None
+    tail = text[len(prefix):]
+    if not tail.isdigit() or not lo <= int(tail) <= hi:
+        raise FilterError(f"{method}: {prefix}N needs a whole number N in [{lo}, {hi}], got {tail!r}; valid: {valid}")
+    return int(tail)
+
+
+def isfinite_or_nan(x) -> float:
+    return float(x) if x is not None and math.isfinite(x) else float("nan")
