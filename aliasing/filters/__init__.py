@@ -10,7 +10,7 @@ filters from other packages register through the ``aliasing.filters`` entry-poin
 
 from __future__ import annotations
 
-from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, sat, trilinear
+from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, sat, supersample, trilinear
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.filters.options import FilterOptions
 from aliasing.filters.registry import descriptors, filter_names, get_descriptor, register_filter, unregister_filter
@@ -18,7 +18,7 @@ from aliasing.filters.registry import descriptors, filter_names, get_descriptor,
 __all__ = ["FilterDescriptor", "FilterOptions", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
            "unregister_filter", "DEFAULT_MIP"]
 
-for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat):
+for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat, supersample):
     register_filter(_module.DESCRIPTOR, builtin=True)
 
 #: The MIP filter the report's perspective and linear-light figures use (the GPU default).

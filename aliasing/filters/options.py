@@ -13,6 +13,8 @@ LOD_RULES = ("gl", "major", "vulkan")
 #: Largest anisotropy honoured: probes and EWA work grow linearly with it.
 MAX_ANISO = 1024.0
 DERIVATIVE_SOURCES = ("exact", "quad")
+#: Largest N of the supersample filter (N^2 lookups per pixel: 4096 at 64).
+MAX_SUPERSAMPLE = 64
 
 
 @dataclass(frozen=True)
@@ -35,6 +37,9 @@ class FilterOptions:
         the renderer, which computes the Jacobian; ``sample`` filters the Jacobian it is given.
     linear_light : bool
         Pyramids average linear light (True, correct) or the encoded values (False, the ablation).
+    supersample : int
+        N of the ``supersample`` filter: N x N stratified bilinear lookups per pixel (1 to
+        ``MAX_SUPERSAMPLE``).
 
     Filters that ignore the footprint (point, bilinear) accept and ignore these.
     """
@@ -46,6 +51,7 @@ class FilterOptions:
     lod_rule: str = "gl"
     derivatives: str = "exact"
     linear_light: bool = True
+    supersample: int = 4
 
     def __post_init__(self):
         for name in ("lod_bias", "min_lod", "max_lod", "max_aniso"):
@@ -57,6 +63,9 @@ class FilterOptions:
             raise FilterError(f"filter option min_lod ({self.min_lod}) must be <= max_lod ({self.max_lod})")
         if not 1.0 <= self.max_aniso <= MAX_ANISO:
             raise FilterError(f"filter option max_aniso must be in [1, {MAX_ANISO:g}] (GPUs offer 16), got {self.max_aniso}")
+        if isinstance(self.supersample, bool) or not isinstance(self.supersample, int) or not 1 <= self.supersample <= MAX_SUPERSAMPLE:
+            raise FilterError(f"filter option supersample must be a whole number of lookups per pixel side in [1, {MAX_SUPERSAMPLE}], "
+                              f"got {self.supersample!r}")
         if not isinstance(self.linear_light, bool):
             raise FilterError(f"filter option linear_light must be true or false, got {self.linear_light!r}")
         if self.lod_rule not in LOD_RULES:
