@@ -207,6 +207,39 @@ def _check(args) -> int:
     return 0
 
 
+def _export(args) -> int:
+    from aliasing.interchange import export_scene
+    from aliasing.scene import load_scene
+
+    scene = load_scene(args.scene)
+    files = export_scene(scene, args.output)
+    print(f"exported {args.scene} -> {args.output}: {', '.join(str(Path(f).relative_to(args.output)) for f in files)} "
+          f"(conventions in camera.json)", file=sys.stderr)
+    return 0
+
+
+def _score(args) -> int:
+    import json
+
+    from aliasing.interchange import score_frame
+    from aliasing.scene import load_scene
+
+    scene = load_scene(args.scene)
+    if args.json:
+        check_output(Path(args.json), "--json")
+    sc = score_frame(scene, args.frame, check=not args.no_check)
+    print(f"scored {args.frame} against the reference of {args.scene}: {sc.alignment.message}", file=sys.stderr)
+    for k, v in sc.metrics.items():
+        note = f"  (NaN: {sc.notes[k]})" if k in sc.notes else ""
+        print(f"{k:16s} {v:.6g}{note}")
+    if args.json:
+        from aliasing.atomic import write_atomic
+
+        write_atomic(args.json, json.dumps({"scene": str(args.scene), "frame": str(args.frame), "metrics": sc.metrics, **sc.pixels,
+                                            "alignment": sc.alignment.verdict, "notes": sc.notes}, indent=1))
+    return 0
+
+
 def _one_line(e: Exception) -> str:
     """The error on one line (a message never spreads over several, whatever it quotes)."""
     return " ".join(str(e).split())
@@ -225,7 +258,8 @@ def _parser() -> argparse.ArgumentParser:
     r = sub.add_parser("render", help="render one scene (TOML) to an image", description="Render one scene file to PNG, EXR or TIFF.")
     r.add_argument("scene", help="scene file (TOML), e.g. studies/oblique_plane.toml")
     r.add_argument("-o", "--output", required=True, help="output image: .png (sRGB 8-bit), .exr (linear float), .tif (sRGB 16-bit)")
-    r.add_argument("--filter", help="texture filter, or 'reference' for the ground truth (overrides the scene's render.filter)")
+    r.add_argument("--filter", help="method: a texture filter, 'reference' for the ground truth, or a peer such as gl:trilinear, "
+                   "oiio:aniso, mitsuba:spp64 (overrides the scene's render.filter)")
     r.add_argument("--samples", type=int, help="sub-scanlines per pixel for --filter reference (default 8)")
     r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
     r.add_argument("--plan", action="store_true", help="print the effect plan (what is computed and why) first")
@@ -268,6 +302,21 @@ def _parser() -> argparse.ArgumentParser:
     ch.add_argument("results", help="results directory (or results.csv)")
     ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")
     ch.set_defaults(func=_check)
+    ex = sub.add_parser("export", help="write a scene for another renderer: glTF, OBJ, textures (EXR, PNG), camera.json",
+                        description="Write the scene's meshes (glTF 2.0 and OBJ with uvs), textures (EXR linear, PNG sRGB) and "
+                                    "camera (camera.json, every convention spelled out) into a folder.")
+    ex.add_argument("scene", help="scene file (TOML)")
+    ex.add_argument("-o", "--output", required=True, help="folder to write into (created)")
+    ex.set_defaults(func=_export)
+    sc = sub.add_parser("score", help="every metric of a frame made elsewhere against the reference, after an alignment check",
+                        description="Score a frame (EXR of linear light; alpha, if any, is coverage) of the scene against the exact "
+                                    "reference. It must line up with the scene: a mirrored, flipped, shifted, wrong-sized or "
+                                    "sRGB-encoded frame is refused with the likely mismatch named.")
+    sc.add_argument("scene", help="scene file (TOML) the frame was rendered from (see `aliasing export`)")
+    sc.add_argument("frame", help="the frame: .exr (linear), or .png/.tif (sRGB, decoded)")
+    sc.add_argument("--json", help="also write the metrics to this JSON file")
+    sc.add_argument("--no-check", action="store_true", help="score even if the alignment check fails (its verdict is still printed)")
+    sc.set_defaults(func=_score)
     return p
 
 

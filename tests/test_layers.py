@@ -13,7 +13,7 @@ LAYERS = [
     ["aliasing.raster"],
     ["aliasing.filters"],
     ["aliasing.reference", "aliasing.frame"],
-    ["aliasing.metrics", "aliasing.scene", "aliasing.plan", "aliasing.render", "aliasing.methods", "aliasing.peers", "aliasing.distortion",
+    ["aliasing.metrics", "aliasing.scene", "aliasing.plan", "aliasing.render", "aliasing.methods", "aliasing.peers", "aliasing.interchange", "aliasing.distortion",
      "aliasing.pixel_footprints"],
     ["aliasing.study"],
     ["aliasing.report"],
