@@ -139,3 +139,33 @@ def test_a_mirrored_symmetric_scene_is_not_a_false_alarm():
     s = parse_scene(d, base=p.parent)
     f = render(s, filter_name="gl:trilinear")
     assert f.alignment.aligned
+
+
+def test_oiio_frames_are_aligned_and_nomip_is_our_bilinear(scene, frags):
+    """OpenImageIO computes its lookups in float32: on this scene (48-texel texture, uv < 2) its
+    rounding is below 1e-6 x 96 texels, far below 1/255, so the rule is the same as ours."""
+    for name in ("oiio:nomip", "oiio:onelevel", "oiio:trilinear", "oiio:aniso", "oiio:trilinear-bicubic"):
+        f = render(scene, filter_name=name, fragments=frags)
+        assert f.alignment.aligned, (name, f.alignment)
+    d = np.abs(render(scene, filter_name="oiio:nomip", fragments=frags).image - own_bilinear(scene, frags))[frags.mask]
+    assert d.max() <= 1 / 255
+    assert methods.check_method("oiio:aniso-bilinear") == "oiio:aniso"  # one spelling per state
+    with pytest.raises(FilterError, match="did you mean 'bicubic'"):
+        methods.check_method("oiio:aniso-bicubc")
+
+
+def test_mitsuba_converges_to_the_box_average_of_the_bilinear_texture(scene, frags):
+    """Mitsuba's spp stratified jittered samples of the bilinear texture at the exact uv, and our
+    supersample filter (32 x 32 lookups, nearly the exact box average), estimate the same
+    integral. Stratified sampling of a function varying by at most L per pixel has a per-pixel
+    error std <= L / (sqrt(12) N) for N samples (each of the N strata of width 1/sqrt(N) adds a
+    variance <= (L / sqrt(N))^2 / 12, the mean divides by N^2); the texture's 4-texel checks
+    magnified about 2x give L <= 2, so the mean difference must stay below 2 / (sqrt(12) N)."""
+    from aliasing.alignment import _erode
+
+    inner = _erode(frags.mask, 1)  # silhouette pixels: Mitsuba averages the covered part only
+    ss = render(scene, filter_name="supersample", options=FilterOptions(supersample=32), fragments=frags).image
+    for n in (64, 256):
+        f = render(scene, filter_name=f"mitsuba:spp{n}", fragments=frags)
+        assert f.alignment.aligned and f.alignment.coverage_agreement == 1.0, f.alignment
+        assert np.abs(f.image - ss)[inner].mean() < 2 / (np.sqrt(12) * n), n

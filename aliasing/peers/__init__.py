@@ -9,13 +9,13 @@ from __future__ import annotations
 
 import time
 
-from aliasing.peers import gl
+from aliasing.peers import gl, mitsuba, oiio
 from aliasing.peers.gl import GLRenderer
 
 __all__ = ["FAMILIES", "GLRenderer", "best_of"]
 
 #: prefix -> family, in the order method names are listed
-FAMILIES = {f.prefix: f for f in (gl.FAMILY,)}
+FAMILIES = {f.prefix: f for f in (gl.FAMILY, oiio.FAMILY, mitsuba.FAMILY)}
 
 
 def best_of(fn, repeats: int = 5) -> float:
