@@ -57,7 +57,7 @@ def scene():
 
 @pytest.fixture(scope="module")
 def frags(scene):
-    return render(scene, filter_name="bilinear").fragments
+    return render(scene, filter_name="bilinear", diagnostics=True).fragments  # with the Jacobian (oiio: reads it)
 
 
 def test_gl_frames_of_the_asymmetric_scene_are_aligned(scene, frags):
