@@ -144,3 +144,11 @@ background = [0.18, 0.18, 0.18]
     small = write_image(tmp_path / "small.exr", img[:16])
     assert main(["score", str(p), str(small)]) == 2
     assert "48x16 but the scene's camera renders 48x32" in capsys.readouterr().err
+
+
+def test_aliasing_check_takes_peer_names_with_a_colon(gl_study, capsys):
+    """Results, cells and the regression check with method names holding a colon."""
+    _, table, scene_path = gl_study
+    out = scene_path.parent
+    assert set(table["method"]) == {"gl:linear", "gl:trilinear"}
+    assert main(["check", str(out), "--baseline", str(out / "results.csv")]) == 0, capsys.readouterr().err

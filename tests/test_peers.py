@@ -169,3 +169,14 @@ def test_mitsuba_converges_to_the_box_average_of_the_bilinear_texture(scene, fra
         f = render(scene, filter_name=f"mitsuba:spp{n}", fragments=frags)
         assert f.alignment.aligned and f.alignment.coverage_agreement == 1.0, f.alignment
         assert np.abs(f.image - ss)[inner].mean() < 2 / (np.sqrt(12) * n), n
+
+
+def test_a_study_naming_a_missing_peer_fails_before_any_work(monkeypatch, tmp_path):
+    from aliasing.study.runner import run_study
+    from aliasing.study.spec import parse_study
+
+    study = parse_study({"axes": {"resolution": [16]}, "filters": ["trilinear", "mitsuba:spp16"], "metrics": {"compute": ["rmse"]}})
+    monkeypatch.setitem(sys.modules, "mitsuba", None)
+    with pytest.raises(MissingComponentError, match=r"mitsuba: peer methods .*pip install -e '\.\[peers\]'"):
+        run_study(study, tmp_path / "out", workers=1, progress=False)
+    assert not (tmp_path / "out").exists()  # nothing was written

@@ -162,3 +162,14 @@ def test_distortion_study_affine_error_grows_with_obliquity_and_falls_with_refin
     assert aff.loc[75.0, 1] > aff.loc[45.0, 1] > 1.0  # more obliquity, more distortion (texels)
     assert aff.loc[75.0, 16] < aff.loc[75.0, 1] / 50  # error ~ 1 / subdivisions^2
     load_study(ROOT / "studies" / "distortion_affine.toml")
+
+
+def test_peer_methods_parse_to_their_canonical_names_and_keep_the_study_name():
+    s = parse_study({"filters": ["trilinear", {"name": "gl:aniso16"}, {"name": "oiio:aniso-bilinear", "label": "oiio aniso"},
+                                 "mitsuba:spp64"]}, name="mine")
+    assert s.name == "mine"  # (a method variable once shadowed it)
+    assert [f.name for f in s.filters] == ["trilinear", "gl:aniso16", "oiio:aniso", "mitsuba:spp64"]
+    with pytest.raises(StudyError, match=r"filters\[0\].options: .*gl:trilinear cannot honour the option.*max_aniso"):
+        parse_study({"filters": [{"name": "gl:trilinear", "options": {"max_aniso": 4}}]})
+    with pytest.raises(StudyError, match=r"filters\[0\].name is invalid: .*\[1, 4096\]"):
+        parse_study({"filters": ["mitsuba:spp0"]})

@@ -16,6 +16,12 @@ The anisotropy is spelled in the name (``gl:aniso4``, ``gl:aniso16``), so a resu
 one name per GL state; 16 is what llvmpipe (and most GPUs) offer. No `FilterOptions` field is
 honoured: GL's LOD bias and clamps are left at their defaults.
 
+Measured on Mesa 22.3.6 llvmpipe (2026-12-14, studies/peers.toml): every anisotropy from 2 to 16
+gives the same frame, and that frame is blurrier than ``gl:trilinear`` even where the footprint
+is isotropic (rms error 0.10 against 0.017 facing the camera; the contrast of 4-texel checks
+magnified 2x drops from 0.415 to 0.366): llvmpipe's anisotropic path is not GPU-grade, which is
+what the study shows, not a conversion error (its frames pass the alignment check).
+
 Conventions, derived from `aliasing.camera` (and tested on an asymmetric scene,
 tests/test_peers.py): vertices go to GL in this project's camera space (x right, y up, z forward)
 with z negated (GL's eye space looks down -z, right-handed); the projection matrix has

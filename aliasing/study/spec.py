@@ -208,15 +208,15 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study") -> 
             if key not in ("name", "options", "label"):
                 _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
         try:
-            name = check_method(f["name"])  # a filter, "reference" or a peer (gl:aniso16, oiio:trilinear, mitsuba:spp64)
+            method = check_method(f["name"])  # a filter, "reference" or a peer (gl:aniso16, oiio:trilinear, mitsuba:spp64)
         except AliasingError as e:
             _fail(source, f"{where}.name", f"is invalid: {e}" if is_peer(f["name"]) else unknown_message(f["name"]))
         try:
             opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
-            check_options(name, opts, f"{where}.options")
+            check_options(method, opts, f"{where}.options")
         except AliasingError as e:
             raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
-        filters.append(FilterSpec(name, opts, str(f.get("label", ""))))
+        filters.append(FilterSpec(method, opts, str(f.get("label", ""))))
     keys = [f.key for f in filters]
     if len(set(keys)) != len(keys):
         _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")
