@@ -42,7 +42,8 @@ def mip_build(size: int = 2048, repeats: int = 7):
           f"{b * 1e3:.1f} ms, ratio {a / b:.2f}x (below 1 is faster)")
 
 
-GL_CLOSEST = {"point": "point", "bilinear": "bilinear", "mip_nearest": "mip_nearest", "trilinear": "trilinear",
+#: our method -> the gl: mode (aliasing.peers.gl) closest to it
+GL_CLOSEST = {"point": "nearest", "bilinear": "linear", "mip_nearest": "linear_mipmap_nearest", "trilinear": "trilinear",
               "rip": "trilinear", "aniso": "trilinear", "ewa": "trilinear", "sat": "trilinear", "reference": "trilinear"}
 
 
@@ -59,21 +60,21 @@ def _scene(size: int, obliquity: float | None = None):
 def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, names=tuple(GL_CLOSEST)):
     scene = _scene(size, obliquity)
     gl = GLRenderer(size, size)
-    tex = scene.textures[scene.objects[0].texture]
+    textures = [scene.textures[o.texture] for o in scene.objects]
     what = "example oblique plane" if obliquity is None else f"plane at {obliquity} degrees reaching the horizon"
     print(f"frame {size}x{size}, {what}; peer: OpenGL 3.3 on {gl.renderer}")
     gl_times = {}
-    for mode, aniso in (("point", 1), ("bilinear", 1), ("mip_nearest", 1), ("trilinear", 1), ("trilinear", 16)):
-        gl.setup(scene.camera, [o.mesh for o in scene.objects], tex, mode, max_aniso=aniso)
-        gl_times[(mode, aniso)] = best_of(lambda: gl.frame(readback=True), repeats)
-    print(f"  llvmpipe LINEAR_MIPMAP_LINEAR with 16x anisotropy: {gl_times[('trilinear', 16)] * 1e3:.1f} ms")
+    for mode in ("nearest", "linear", "linear_mipmap_nearest", "trilinear", "aniso16"):
+        gl.setup(scene.camera, [o.mesh for o in scene.objects], textures, mode)
+        gl_times[mode] = best_of(lambda: gl.frame(readback=True), repeats)
+    print(f"  llvmpipe LINEAR_MIPMAP_LINEAR with 16x anisotropy: {gl_times['aniso16'] * 1e3:.1f} ms")
     for name in names:
         ours = best_of(lambda: render(scene, filter_name=name), repeats)
         peer = GL_CLOSEST[name]
-        theirs = gl_times[(peer, 1)]
-        line = f"  {name:12s} aliasing {ours * 1e3:8.1f} ms   llvmpipe {peer:12s} {theirs * 1e3:7.1f} ms  ratio {ours / theirs:6.2f}x"
+        theirs = gl_times[peer]
+        line = f"  {name:12s} aliasing {ours * 1e3:8.1f} ms   llvmpipe {peer:22s} {theirs * 1e3:7.1f} ms  ratio {ours / theirs:6.2f}x"
         if name in ("rip", "aniso", "ewa", "sat"):
-            r = ours / gl_times[("trilinear", 16)]
+            r = ours / gl_times["aniso16"]
             line += f"   vs llvmpipe 16x aniso: {r:.3g}x" + (f" ({1 / r:.0f}x faster)" if r < 1 else "")
         print(line)
     t_tri = best_of(lambda: render(scene, filter_name="trilinear"), repeats)

@@ -35,10 +35,10 @@ def frames(size: int, repeats: int):
     print(f"  {'filter':10s} {'aliasing':>10s} {'llvmpipe':>10s} {'ratio':>7s}   agreement")
     for name in ("point", "bilinear"):
         ours = best_of(lambda: render(scene, filter_name=name), repeats)
-        tex = scene.textures[scene.objects[0].texture]
-        gl.setup(cam, [o.mesh for o in scene.objects], tex, name)
+        gl.setup(cam, [o.mesh for o in scene.objects], [scene.textures[o.texture] for o in scene.objects],
+                 {"point": "nearest", "bilinear": "linear"}[name])
         theirs = best_of(lambda: gl.frame(readback=True), repeats)
-        img_gl = gl.frame()
+        img_gl = gl.frame()[:, :, :3]
         frame = render(scene, filter_name=name)
         m = frame.mask
         within = np.mean(np.abs(img_gl[m] - frame.image[m]).max(axis=1) <= 1 / 255)
