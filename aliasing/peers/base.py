@@ -10,7 +10,6 @@ peer decides itself and `aliasing.alignment` checks against ours.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 from typing import Callable
 
@@ -53,6 +52,8 @@ class MethodInfo:
     compile_cost: float = 0.0
     shade: Callable | None = None
     family: str = ""
+    #: the filter of ours whose rule the peer implements (for agreement tables), "" if none
+    closest: str = ""
 
     @property
     def footprint(self) -> bool:
@@ -93,11 +94,6 @@ def composite(rgb: np.ndarray, coverage: np.ndarray, background) -> np.ndarray:
     return out
 
 
-def one_texture(scene, family: str):
-    """The textures of the scene's objects, in object order (every peer draws each object with its own)."""
-    return [scene.textures[o.texture] for o in scene.objects]
-
-
 def check_wrap(texture, supported: dict, method: str) -> str:
     """The peer's spelling of ``texture.wrap``, or a FilterError naming what the peer lacks."""
     if texture.wrap not in supported:
@@ -114,7 +110,3 @@ def integer_suffix(text: str, prefix: str, lo: int, hi: int, method: str, valid:
     if not tail.isdigit() or not lo <= int(tail) <= hi:
         raise FilterError(f"{method}: {prefix}N needs a whole number N in [{lo}, {hi}], got {tail!r}; valid: {valid}")
     return int(tail)
-
-
-def isfinite_or_nan(x) -> float:
-    return float(x) if x is not None and math.isfinite(x) else float("nan")

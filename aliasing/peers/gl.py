@@ -98,7 +98,7 @@ def describe(mode: str) -> MethodInfo:
     return MethodInfo(f"gl:{mode}", summary=f"OpenGL on Mesa llvmpipe: {what} (closest to our {ours})",
                       citation="OpenGL 4.6 core, section 8.14; ARB_texture_filter_anisotropic", module=__name__,
                       storage="4/3" if mips else "1", storage_ratio=4 / 3 if mips else 1.0, cost=1.0, texels=texels,
-                      compile_group="gl", family="gl")
+                      compile_group="gl", family="gl", closest=ours)
 
 
 def gl_projection(cam) -> np.ndarray:

@@ -52,7 +52,7 @@ def describe(mode: str) -> MethodInfo:
     return MethodInfo(f"mitsuba:{mode}", summary=f"Mitsuba 3 ({VARIANT}) path tracer: {n} stratified samples per pixel, box pixel filter, "
                                                 f"bilinear texture lookups at the exact uv",
                       citation="Mitsuba 3 (Jakob et al. 2022): path, area emitter, bitmap, box rfilter, stratified sampler", module=__name__,
-                      storage="1", storage_ratio=1.0, cost=float(n), texels=4.0 * n, compile_group="mitsuba", family="mitsuba")
+                      storage="1", storage_ratio=1.0, cost=float(n), texels=4.0 * n, compile_group="mitsuba", family="mitsuba", closest="supersample")
 
 
 def _facing(mesh, eye) -> np.ndarray:

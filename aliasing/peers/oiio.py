@@ -58,7 +58,7 @@ def describe(mode: str) -> MethodInfo:
                                              f"(closest to our {_CLOSEST[mip]})",
                       citation="OpenImageIO TextureSystem (texturesys.cpp); maketx, box filter", module=__name__,
                       reads=frozenset({"footprint"}), storage="4/3" if mips else "1", storage_ratio=4 / 3 if mips else 1.0, cost=8.0,
-                      compile_group="oiio", family="oiio")
+                      compile_group="oiio", family="oiio", closest=_CLOSEST[mip] if interp in ("", "bilinear") else "")
 
 
 def texture_file(texture) -> str:
