@@ -42,9 +42,16 @@ def mip_build(size: int = 2048, repeats: int = 7):
           f"{b * 1e3:.1f} ms, ratio {a / b:.2f}x (below 1 is faster)")
 
 
-#: our method -> the gl: mode (aliasing.peers.gl) closest to it
-GL_CLOSEST = {"point": "nearest", "bilinear": "linear", "mip_nearest": "linear_mipmap_nearest", "trilinear": "trilinear",
-              "rip": "trilinear", "aniso": "trilinear", "ewa": "trilinear", "sat": "trilinear", "reference": "trilinear"}
+def _gl_closest() -> dict:
+    """Our method -> the gl: mode that implements its rule (each gl: method's ``closest``), trilinear
+    for the filters GL has no state for (and the reference); anisotropic GL is timed apart."""
+    from aliasing.methods import describe, method_names, peer_names
+
+    own = {describe(p).closest: p.split(":", 1)[1] for p in peer_names() if p.startswith("gl:") and not p.startswith("gl:aniso")}
+    return {n: own.get(n, "trilinear") for n in method_names(peers=False)}
+
+
+GL_CLOSEST = _gl_closest()
 
 
 def _scene(size: int, obliquity: float | None = None):
