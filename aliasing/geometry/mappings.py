@@ -220,23 +220,34 @@ def _ray_hit(proxy, o, d, radius, height, forward: bool):
     return o + t[:, None] * d
 
 
-def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, height: float = 2.0) -> Mesh:
+def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, height: float = 2.0,
+             translate=(0.0, 0.0, 0.0)) -> Mesh:
     """``target`` with texture coordinates carried from a ``proxy`` (centred at the origin, axis
-    along y; radius (half-side for the cube) and height as the procedural meshes) by ``method``:
+    along y; radius (half-side for the cube) and height as the procedural meshes, the whole proxy
+    moved by ``translate`` in the target's coordinates) by ``method``:
 
     - ``proxy_normal``: along the proxy's surface normal: the proxy point whose normal line passes
       through the vertex (radial from the axis for the cylinder, from the centre for the sphere,
       along the nearest face's normal for the cube);
     - ``target_normal``: along the target's vertex normal: the ray from the vertex along its normal
-      (the nearer hit either way) meets the proxy there;
+      (the nearer hit either way) meets the proxy there; where it does not (a cylinder's normal
+      line that leaves the side above or below it, or runs parallel to the axis) the vertex takes
+      its ``proxy_normal`` coordinates;
     - ``centre``: along the ray from the centre point (sphere, cube) or the centre line (cylinder:
       the axis point at the vertex's height) through the vertex.
+
+    The seams are then cut (`_cut_seams`): vertices where triangles on the two sides of a seam
+    need different (u, v) are duplicated, so the result may have more vertices than ``target``
+    (same triangles, same order, same positions at each corner).
     """
     if proxy not in PROXIES:
         raise GeometryError(f"proxy must be one of {', '.join(PROXIES)}, got {proxy!r}")
     if method not in PROXY_METHODS:
         raise GeometryError(f"proxy method must be one of {', '.join(PROXY_METHODS)}, got {method!r}")
-    p = target.positions
+    shift = np.asarray(translate, float)
+    if shift.shape != (3,) or not np.all(np.isfinite(shift)):
+        raise GeometryError(f"proxy translate must be 3 finite numbers [x, y, z], got {translate!r}")
+    p = target.positions - shift  # in the proxy's own frame
     if method == "proxy_normal":
         # the uv functions of the cylinder and sphere depend only on the angle (and height): the
         # radial normal line through the vertex meets the proxy where the vertex's own uv is
@@ -248,6 +259,8 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
     elif method == "target_normal":
         q = _ray_hit(proxy, p, vertex_normals(target), radius, height, forward=False)
         bad = ~np.isfinite(q).all(axis=1)
+        if proxy == "cylinder":  # the side has no caps: a normal line leaving it above or below misses it
+            bad |= (q[:, 1] < 0.0) | (q[:, 1] > height)
         q[bad] = p[bad]
     else:
         if proxy == "cylinder":
@@ -257,7 +270,63 @@ def proxy_uv(target: Mesh, proxy: str, method: str, *, radius: float = 1.0, heig
         q = _ray_hit(proxy, centre, p - centre, radius, height, forward=True)
         bad = ~np.isfinite(q).all(axis=1)
         q[bad] = p[bad]
-    return Mesh(p, _proxy_point_uv(proxy, q, height), target.triangles)
+    return _cut_seams(target.positions, _proxy_point_uv(proxy, q, height), target.triangles, proxy, q, radius, p, method)
+
+
+def _cut_seams(positions, uv, tris, proxy, q, radius, p, method) -> Mesh:
+    """Give every triangle texture coordinates from one side of each seam, duplicating the vertices
+    where the sides differ, as the procedural meshes are built (a target mesh knows nothing of the
+    proxy's seams, and one triangle interpolating u from 0.97 to 0.02 squeezes the whole texture
+    into it and sends its Jacobian, and so the MIP level, to the coarsest).
+
+    - cylinder, sphere: corners on the proxy's axis (phi undefined: the poles, the cylinder's centre
+      line) take the mean u of the triangle's other corners; a triangle whose u spans more than 1/2
+      crosses the u = 0 = 1 meridian, and its corners with u < 1/2 get u + 1 (the texture's repeat
+      makes u and u + 1 the same texel);
+    - cube: a triangle belongs to the face its corners' mean proxy point projects to, and corners
+      that project to another face are carried onto that face instead, by the same method
+      (``proxy_normal``: orthogonally, clipped to the face's square; ``centre``: along the ray from the
+      centre to the face's plane; ``target_normal``: the proxy point from the centre onto the face's
+      plane), so no triangle spans two cells of the cross layout.
+
+    ``positions`` are the target's, ``p`` the same points in the proxy's frame.
+    """
+    cuv = uv[tris].copy()  # (T, 3, 2): one (u, v) per triangle corner
+    cq = q[tris]
+    if proxy in ("cylinder", "sphere"):
+        on_axis = np.hypot(cq[..., 0], cq[..., 2]) <= 1e-9 * max(radius, 1.0)
+        u = cuv[..., 0]
+        span = np.where(on_axis, -np.inf, u).max(axis=1) - np.where(on_axis, np.inf, u).min(axis=1)
+        u = np.where((span > 0.5)[:, None] & (u < 0.5) & ~on_axis, u + 1.0, u)  # all on the axis: span -inf
+        off = (~on_axis).sum(axis=1)
+        mean = np.where(on_axis, 0.0, u).sum(axis=1) / np.maximum(off, 1)
+        cuv[..., 0] = np.where(on_axis & (off > 0)[:, None], mean[:, None], u)
+    else:
+        face = _face_of(cq.mean(axis=1))
+        own = _face_of(cq.reshape(-1, 3)).reshape(-1, 3)
+        normal = np.array([CUBE_FACES[f][1] for f in face], float)
+        cp = p[tris]
+        if method == "proxy_normal":  # orthogonally onto the triangle's face, inside its square
+            onto = np.clip(cp, -radius, radius)
+            onto = onto - np.einsum("tkj,tj->tk", onto, normal)[..., None] * normal[:, None, :] + radius * normal[:, None, :]
+        else:  # centrally: the ray from the centre through the target point (centre) or the proxy point
+            onto = cp if method == "centre" else cq
+        other = (own != face[:, None]) & (np.einsum("tkj,tj->tk", onto, normal) > 1e-9 * radius)
+        if other.any():
+            t, k = np.nonzero(other)
+            cuv[t, k] = cube_uv(onto[t, k], face[t])
+    # the target's vertices stay as they are, first; each distinct (vertex, u, v) a corner now
+    # needs instead is appended once (corners that agree share it)
+    p = positions
+    tris = tris.copy()
+    moved = np.any(cuv != uv[tris], axis=2)
+    if not moved.any():
+        return Mesh(p, uv, tris)
+    key = np.concatenate([tris[moved].astype(float)[:, None], cuv[moved]], axis=1)
+    uniq, inverse = np.unique(key, axis=0, return_inverse=True)
+    tris[moved] = len(p) + inverse.reshape(-1)
+    src = uniq[:, 0].astype(np.int64)
+    return Mesh(np.concatenate([p, p[src]]), np.concatenate([uv, uniq[:, 1:]]), tris)
 
 
 def load_mesh(path) -> Mesh:
