@@ -152,3 +152,15 @@ def test_aliasing_check_takes_peer_names_with_a_colon(gl_study, capsys):
     out = scene_path.parent
     assert set(table["method"]) == {"gl:linear", "gl:trilinear"}
     assert main(["check", str(out), "--baseline", str(out / "results.csv")]) == 0, capsys.readouterr().err
+
+
+def test_render_takes_a_peer_method_and_refuses_a_bad_one_in_one_line(tmp_path, capsys):
+    from pathlib import Path
+
+    scene = Path(__file__).resolve().parents[1] / "studies" / "oblique_plane.toml"
+    out = tmp_path / "gl.exr"
+    assert main(["render", str(scene), "--filter", "gl:aniso16", "-o", str(out)]) == 0 and out.is_file()
+    assert "filter gl:aniso16" in capsys.readouterr().err
+    assert main(["render", str(scene), "--filter", "gl:aniso1", "-o", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "[2, 16]" in err, err
