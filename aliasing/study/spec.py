@@ -65,8 +65,8 @@ from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
 from aliasing.filters import FilterOptions
 from aliasing.metrics import get_metric, metric_names
+from aliasing.methods import check_method, check_options, is_peer, method_names, unknown_message
 from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS
-from aliasing.render import method_names
 from aliasing.texture import BUNDLED_IMAGES
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError", "CHECKER", "texture_table"]
@@ -275,8 +275,8 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
             _fail(source, "axes.texture", f"names no texture: {t!r}{suggest(t, known)}; valid: {', '.join(known)} "
                                           f"(or add a [textures.{t}] table)")
     filters = []
-    methods = method_names()
-    raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])
+    methods = method_names(peers=False)
+    raw = data.get("filters", [{"name": m} for m in methods if m != "reference"])  # default: our own filters (peers are optional)
     if not isinstance(raw, list) or not raw:
         _fail(source, "filters", "must be a non-empty list of [[filters]] tables")
     for k, f in enumerate(raw):
@@ -294,13 +294,16 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
         for key in f:
             if key not in ("name", "options", "label"):
                 _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
-        if f["name"] not in methods:
-            _fail(source, f"{where}.name", f"must be one of {', '.join(methods)}, got {f['name']!r}{suggest(f['name'], methods)}")
+        try:
+            method = check_method(f["name"])  # a filter, "reference" or a peer (gl:aniso16, oiio:trilinear, mitsuba:spp64)
+        except AliasingError as e:
+            _fail(source, f"{where}.name", f"is invalid: {e}" if is_peer(f["name"]) else unknown_message(f["name"]))
         try:
             opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
+            check_options(method, opts, f"{where}.options")
         except AliasingError as e:
             raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
-        filters.append(FilterSpec(f["name"], opts, str(f.get("label", ""))))
+        filters.append(FilterSpec(method, opts, str(f.get("label", ""))))
     keys = [f.key for f in filters]
     if len(set(keys)) != len(keys):
         _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")
