@@ -32,6 +32,7 @@ import numpy as np
 
 from aliasing.atomic import write_atomic
 from aliasing.errors import AliasingError, OutputError
+from aliasing.filters import PLAIN_FILTER
 
 __all__ = ["export_scene", "score_frame", "Score", "camera_conventions"]
 
@@ -214,7 +215,7 @@ def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True
         image, cov, what = np.asarray(frame, dtype=np.float64), None, "the frame"
     coverage = cov if coverage is None else coverage
     names = [m for m, d in METRICS.items() if not d.needs_motion and m != "uv_error"] if metrics is None else list(metrics)
-    plan = make_plan(scene, filter_name="bilinear", diagnostics=True, metrics=names)  # the Jacobian, for the masks
+    plan = make_plan(scene, filter_name=PLAIN_FILTER, diagnostics=True, metrics=names)  # the Jacobian, for the masks
     ref = render(scene, filter_name="reference", plan=plan)
     frags = ref.fragments
     if check:

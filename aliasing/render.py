@@ -7,7 +7,7 @@ import time
 
 import numpy as np
 
-from aliasing.filters import get_descriptor
+from aliasing.filters import PLAIN_FILTER, get_descriptor
 from aliasing.footprint import global_triangles
 from aliasing.frame import Frame
 from aliasing.methods import check_method, check_options, method_names, parse_method, require_method
@@ -73,7 +73,7 @@ def own_bilinear(scene, fragments: Fragments, *, flip_u: bool = False, flip_v: b
         frags = dataclasses.replace(fragments, uv=uv)
     from aliasing.filters import FilterOptions
 
-    return shade(frags, [scene.textures[o.texture] for o in scene.objects], "bilinear", FilterOptions(), scene.render.background)
+    return shade(frags, [scene.textures[o.texture] for o in scene.objects], PLAIN_FILTER, FilterOptions(), scene.render.background)
 
 
 def check_peer_frame(scene, fragments: Fragments, image, coverage, what: str):

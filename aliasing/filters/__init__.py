@@ -16,7 +16,7 @@ from aliasing.filters.options import FilterOptions
 from aliasing.filters.registry import descriptors, filter_names, get_descriptor, register_filter, unregister_filter
 
 __all__ = ["FilterDescriptor", "FilterOptions", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
-           "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER"]
+           "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER", "PLAIN_FILTER"]
 
 for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat, supersample):
     register_filter(_module.DESCRIPTOR, builtin=True)
@@ -25,6 +25,9 @@ for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat, s
 DEFAULT_MIP = "trilinear"
 #: The filter a scene uses when it names none (and a study's scenario scene before a method is chosen).
 DEFAULT_FILTER = "bilinear"
+#: Plain reconstruction without a prefilter: what frames made elsewhere are checked for alignment
+#: against (`aliasing.alignment`) and scored frames are planned with.
+PLAIN_FILTER = "bilinear"
 
 
 def get_filter(name: str):
