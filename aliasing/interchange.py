@@ -200,10 +200,12 @@ def _read_frame(path) -> tuple[np.ndarray, np.ndarray | None]:
     return decode(rgb, encoding), coverage
 
 
-def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True) -> Score:
+def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True, pixel_sets=()) -> Score:
     """Every single-frame metric of ``frame`` (a path, or an (H, W, 3) linear array) against the
-    exact reference of ``scene``; the frame must line up with the scene (AlignmentError if not)."""
-    from aliasing.metrics import METRICS, MetricInputs, nothing_to_measure, resolvable_mask, undersampled_mask
+    exact reference of ``scene``; the frame must line up with the scene (AlignmentError if not).
+    The metrics are taken as a study takes them (`aliasing.metrics.measure`), over the default pixel
+    set (interior) and, suffixed, any of ``pixel_sets``."""
+    from aliasing.metrics import METRICS, measure
     from aliasing.plan import make_plan
     from aliasing.render import check_peer_frame, render
     from aliasing.alignment import diagnose
@@ -224,16 +226,15 @@ def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True
         from aliasing.render import own_bilinear
 
         alignment = diagnose(image, own_bilinear(scene, frags), frags.mask, coverage=coverage)
-    m = frags.mask
-    under = np.zeros_like(m)
-    resolv = np.zeros_like(m)
+    # the study's own measurement (aliasing.metrics.measure: the registry, the pixel sets, the
+    # under-sampled rule), with each pixel's pattern cells taken from the texture of its object
     ids = frags.object_id
+    nu, nv = np.zeros(ids.shape + (1,)), np.zeros(ids.shape + (1,))
     for k, obj in enumerate(scene.objects):
-        rows, cols = scene.textures[obj.texture].cells().shape[:2]
-        sel = m & (ids == k)
-        under |= undersampled_mask(frags.duv, (cols, rows), sel)
-        resolv |= resolvable_mask(frags.duv, (cols, rows), sel)
-    inputs = MetricInputs(image[:, :, :3], ref.image, m, under, resolv)
-    values = {n: float(METRICS[n].compute(inputs)) for n in names}
-    pixels = {"pixels": int(m.sum()), "undersampled_px": int(under.sum()), "resolvable_px": int(resolv.sum())}
-    return Score(values, alignment, pixels, {k: v for k, v in nothing_to_measure(m, under, resolv).items() if k in names})
+        cu, cv = scene.textures[obj.texture].cell_counts
+        nu[ids == k], nv[ids == k] = cu, cv
+    row = measure(names, image[:, :, :3], ref.image, frags, (nu, nv), pixel_sets=pixel_sets)
+    values = {n: float(row[n]) for n in names}
+    pixels = {k: int(row[k]) for k in ("pixels", "undersampled_px", "resolvable_px", "covered_px", "edge_px")}
+    notes = dict(note.split(": NaN, ", 1) for note in row["notes"].split("; ") if note)
+    return Score(values, alignment, pixels, {k: v for k, v in notes.items() if k in names})
