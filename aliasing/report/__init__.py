@@ -37,48 +37,32 @@ def _doc_parts(module) -> dict:
             "references": [re.sub(r"^\.\. \[\d+\] ", "", r.strip()).replace("\n   ", " ") for r in re.split(r"\n(?=\.\. \[)", refs.group(1).strip())] if refs else []}
 
 
-#: The report shows its scenario at this resolution, on the scene files' display grey.
-REPORT_RESOLUTION = 256
+#: The showcase's background: the scene files' display grey.
 REPORT_BACKGROUND = (0.18, 0.18, 0.18)
 
 
-def _scenario_scene_data(study, scenario) -> dict:
-    """The report's scenario as a scene mapping (`aliasing.study.cells.scenario_data`, the study's
-    one scenario builder): one description for the frames, the maps and the 3D views (which render
-    it in a child process, so it must travel as data)."""
+def _showcase_scene_data(study, scenario) -> dict:
+    """The showcase as a scene mapping (`aliasing.study.cells.scenario_data`, the study's one
+    scenario builder) at the showcase's resolution: one description for the frames, the maps and
+    the 3D views (which render it in a child process, so it must travel as data)."""
+    from aliasing.report.showcase import SHOWCASE_MIN_RESOLUTION
     from aliasing.study.cells import scenario_data
 
-    return scenario_data(study["scene"], scenario, resolution=REPORT_RESOLUTION, background=REPORT_BACKGROUND)
+    res = max(SHOWCASE_MIN_RESOLUTION, int(scenario.get("resolution", 0)))
+    return scenario_data(study["scene"], scenario, resolution=res, background=REPORT_BACKGROUND)
 
 
-def _scenario_frames(study, scenario, names):
-    """Frames, reference and diagnostics of one scenario for the strips and maps, every one made
-    by `aliasing.render.render` from one rasterization."""
+def _extra_frames(show, scenario):
+    """The interpolation and colour figures' frames, on the showcase's camera and fragments."""
     import dataclasses
 
     from aliasing.filters import FilterOptions
     from aliasing.geometry import checker_plane
-    from aliasing.plan import Plan, make_plan
     from aliasing.render import render
-    from aliasing.scene import parse_scene
     from aliasing.texture import checkerboard
 
-    scene = parse_scene(_scenario_scene_data(study, scenario), source="<report scenario>")
+    scene, frags = show.scene, show.fragments
     cam = scene.camera
-    # one rasterization with what every method shown needs (the Jacobian for the footprint filters)
-    plan = Plan.union([make_plan(scene, filter_name=n, diagnostics=True) for n in list(names) + [DEFAULT_MIP]])
-    first = render(scene, filter_name="reference", plan=plan)
-    frags, ref = first.fragments, first.image
-    frames, maps = {}, {}
-    for n in names:
-        frame = render(scene, filter_name=n, options=FilterOptions(), fragments=frags, diagnostics=True)
-        frames[n] = frame.image
-        # every per-pixel map the filter's descriptor declares
-        for key, title, cmap in get_descriptor(n).maps:
-            img = np.full(frags.shape, np.nan)
-            v = np.asarray(frame.diagnostics[key], float)
-            img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
-            maps[title] = (img, cmap)
     # perspective against affine interpolation, coarse and refined meshes
     persp = {}
     for label, interp, sub in (("perspective, 2 triangles", "perspective", 1), ("affine, 2 triangles", "affine", 1),
@@ -97,13 +81,16 @@ def _scenario_frames(study, scenario, names):
     for label, lin in (("averaged in linear light", True), ("averaged in sRGB-encoded values", False)):
         img = render(srgb, filter_name=DEFAULT_MIP, options=FilterOptions(linear_light=lin), fragments=frags).image
         abl[f"{label}\nfar rows: {img[far][:, 0].mean():.3f} linear"] = img
-    return frames, ref, frags.mask, maps, persp, abl
+    return persp, abl
 
 
-def _idxmin(series) -> str:
-    """The label of the smallest value, or "n/a" where nothing was measured (all NaN)."""
-    series = series.dropna()
-    return str(series.idxmin()) if len(series) else "n/a (nothing to measure)"
+def _winner_text(w, fmt=lambda v: f"{v:.3f}") -> str:
+    """A summary cell: the winner and its score, or the tied methods and theirs, or n/a."""
+    if w is None:
+        return "n/a (nothing to measure)"
+    if w.tie:
+        return "tie: " + ", ".join(f"{n} {fmt(v)}" for n, v in zip(w.names, w.values))
+    return f"{w.name} {fmt(w.values[0])}"
 
 
 def _img(png: bytes) -> str:
@@ -182,38 +169,73 @@ def _check_table(df, results_dir) -> None:
             raise ReportError(f"column {c} of the results table of {results_dir} holds no finite number; re-run the study")
 
 
+def _scenario_text(scenario, df) -> str:
+    """The showcase's axes in words: every axis, the ones the study varies first."""
+    units = {"obliquity": "°", "rotation": "°"}
+    varied = [c for c in scenario if c in df.columns and df[c].nunique() > 1]
+    order = varied + [c for c in scenario if c not in varied]
+
+    def val(c):
+        v = scenario[c]
+        return f"{v:g}{units.get(c, '')}" if isinstance(v, float) else str(v)
+
+    return ", ".join(f"{c.replace('_', ' ')} {val(c)}" for c in order)
+
+
+def _fmt_cell(k, v) -> str:
+    """A number of the means table: NaN (nothing measured) as a dash, never 0; times in ms."""
+    if v is None or not np.isfinite(v):
+        return "—"
+    return f"{v * 1000:.2f} ms" if k == "time_shade_s" else f"{v:.4g}"
+
+
 def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     """The report's HTML, its figures written into ``figdir`` (named ``fig_name`` beside the page)."""
+    from aliasing.filters import filter_names
+    from aliasing.report.findings import closed_form, findings, fmt_error, fmt_ms, regime_label
+    from aliasing.report.showcase import render_showcase, strip_rows
+    from aliasing.study import analysis as A
+
     names = [n for n in F.filters_in(df) if n != "reference"]
     methods = dict(zip(df["filter"], df["method"]))
-    scen_cols = ["distance", "obliquity", "rotation", "texture_size", "checks", "resolution"]
-    cand = F.first_slice(df[(df["method"] != "reference")], [])
-    worst = cand.groupby(scen_cols)["aliasing_error"].max().dropna().sort_values()
-    scenario = dict(zip(scen_cols, worst.index[-1] if len(worst) else cand.iloc[0][scen_cols]))
+    cand = A.with_scenario_ids(F.first_slice(df[(df["method"] != "reference")], []))
+    scenario, showcase_rule, spread = A.showcase_scenario(df)
     # the 3D footprint views render in a child process (aliasing.report.views_job), meanwhile the figures
     from aliasing.report.views_job import start_report_views
 
-    views_job = start_report_views(_scenario_scene_data(study, scenario), figdir)
+    views_job = start_report_views(_showcase_scene_data(study, scenario), figdir)
     F.style()
     figs = {}
 
     def add(key, fig, caption):
         figs[key] = {"src": _img(F.save(fig, figdir / key)), "caption": caption, "file": f"{fig_name}/{key}.png"}
 
-    add("error_vs_distance", F.error_vs_distance(df), "Aliasing error against viewing distance, one panel per obliquity.")
-    add("heat_aliasing", F.heatmaps(df, "aliasing_error", "viridis"), "Aliasing error over distance x obliquity, per filter (shared scale).")
-    add("heat_blur", F.heatmaps(df, "blur", "PuOr_r", centred=True), "Blur over distance x obliquity (0: as sharp as the reference; below 0: extra, aliased detail).")
-    add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other.")
-    add("accuracy_vs_time", F.accuracy_vs_time(df), "RMS error against shading time; the dashed line joins the filters on the Pareto front of the means.")
+    add("error_vs_distance", F.error_vs_distance(df), "Aliasing error against viewing distance, one panel per obliquity; where no "
+        "pixel is under-sampled the metric is undefined and the panel says so (no point, not a 0).")
+    add("heat_aliasing", F.heatmaps(df, "aliasing_error", "viridis"), "Aliasing error over distance x obliquity, per filter (shared "
+        "scale); hatched cells are undefined (no under-sampled pixel), not perfect.")
+    add("heat_blur", F.heatmaps(df, "blur", "PuOr_r", centred=True), "Blur over distance x obliquity (0: as sharp as the reference; "
+        "below 0: extra, aliased detail); hatched cells are undefined (no check 2 px wide).")
+    add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other "
+        "(cells where either is undefined are not drawn).")
+    add("accuracy_vs_time", F.accuracy_vs_time(df), "Mean error against mean shading time per viewing regime, and over every scenario "
+        "(right); the dashed line joins the Pareto front of the means (labelled), faint points are the single cells.")
     add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
 
-    frames, ref, mask, maps, persp, abl = _scenario_frames(study, scenario, sorted({methods[n] for n in names}, key=F.method_rank))
-    rows = np.nonzero(mask.any(axis=1))[0]
-    r0 = int(rows[0]) if len(rows) else 0
-    crop = ((r0, min(256, r0 + 96)), (80, 176))
-    add("strip", F.image_strip(frames, ref, crop), f"The same crop across filters and the reference, and each frame minus the reference (scenario {scenario}).")
-    if maps:
-        add("maps", F.maps_figure(maps), "Per-pixel diagnostics of the same scenario: levels of detail, anisotropy, probe counts.")
+    shown = sorted({methods[n] for n in names}, key=F.method_rank)
+    show = render_showcase(study, scenario, shown, background=REPORT_BACKGROUND)
+    at = df.copy()
+    for c, v in scenario.items():
+        at = at[at[c] == v]
+    errors = {m: float(at[at["method"] == m]["aliasing_error"].mean()) for m in shown if (at["method"] == m).any()}
+    add("showcase", F.showcase_frames(show, errors), "The showcase frames, cut to the surface, each method's aliasing error in this "
+        "scenario from the results table in its title; the orange box is the crop below.")
+    add("strip", F.image_strip(show, strip_rows(show), cols=3), "The crop where the methods differ most, zoomed (pixels kept square), and each "
+        "frame minus the reference (luminance, linear light).")
+    if show.maps:
+        add("maps", F.maps_figure(show.maps, show.box, show.mask), "Per-pixel diagnostics of the showcase: levels of detail, "
+            "anisotropy, probe counts; the box is the crop.")
+    persp, abl = _extra_frames(show, scenario)
     add("perspective", F.pair_figure(persp, "perspective-correct against affine interpolation (mesh refinement helps)"),
         "Affine (screen-space) interpolation distorts the texture; refining the mesh reduces the depth range per triangle and the distortion.")
     add("ablation", F.pair_figure(abl, "MIP levels averaged in linear light against encoded values (sRGB checker)"),
@@ -230,21 +252,37 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
 
         print(f"report: no 3D footprint views: {views['error']}", file=sys.stderr)
 
-    # summary: per obliquity, the best filter by aliasing error, by blur and the fastest adequate one
-    summary = []
-    for o, g in cand.groupby("obliquity"):
-        m = g.groupby("filter")[["aliasing_error", "blur", "rmse", "time_shade_s"]].mean()
-        ok = m[m["rmse"] <= m["rmse"].min() * 1.5]
-        summary.append({"obliquity": f"{o:g}°", "aliasing": _idxmin(m["aliasing_error"]), "blur": _idxmin(m["blur"].abs()),
-                        "rmse": _idxmin(m["rmse"]), "fast": _idxmin(ok["time_shade_s"])})
-    table = (cand.groupby("filter")[[c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flicker", "mean_lod", "texels_per_pixel",
-                                                    "storage_ratio", "time_shade_s") if c in cand.columns]].mean().reindex(names))
+    # summary: per obliquity, the least aliasing error among all, the rest among the methods within the margin
+    summary, groups = [], A.group_summary(cand)
+    for r in groups:
+        summary.append({"obliquity": f"{r['obliquity']:g}°", "regime": A.regime_of(r["obliquity"]), "n": r["n"],
+                        "aliasing": _winner_text(r["aliasing"]),
+                        "eligible": ", ".join(r["eligible"]) if r["defined"] else "all (aliasing error undefined here)",
+                        "blur": _winner_text(r.get("blur")), "rmse": _winner_text(r.get("rmse")),
+                        "fast": _winner_text(r["fastest"], fmt_ms)})
+    cols = [c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flicker", "mean_lod", "texels_per_pixel", "storage_ratio",
+                        "time_shade_s") if c in cand.columns]
+    n_scen = cand.groupby(A._scen_cols(cand), dropna=False).ngroups
+    counts = {c: A.method_means(cand, c)[1] for c in cols}
+    means = {c: A.method_means(cand, c)[0] for c in cols}
+    table = [{"filter": n, "cells": [_fmt_cell(c, means[c].get(n)) for c in cols]} for n in names]
+    table_cols = [c.replace("_", " ") for c in cols]
+    partial = [f"{c.replace('_', ' ')}: {counts[c]} of {n_scen}" for c in cols if counts[c] < n_scen]
     front = pareto_table(df)
     on_front = front[front["on_front"]].groupby("filter").size().reindex(names).fillna(0).astype(int)
+    regimes = []
+    for rec in A.regime_fronts(cand, ("aliasing_error", "rmse"), include_all=True):
+        rows = []
+        for e, fr in rec["fronts"].items():
+            rows.append({"error": e.replace("_", " "), "front": " → ".join(
+                f"{n} ({fmt_error(rec['means'][e][n])}, {fmt_ms(rec['time'][n])})" for n in fr) or "n/a (undefined here)"})
+        regimes.append({"label": regime_label(rec) if rec["regime"] != "all scenarios" else f"All scenarios ({rec['n']})", "rows": rows})
     from aliasing import metrics as metrics_mod
 
     filter_notes = []
     for n in sorted({methods[x] for x in names}, key=F.method_rank):
+        if n not in filter_names():  # a peer or frames made elsewhere: no module of ours to quote
+            continue
         mod = importlib.import_module(get_descriptor(n).module)
         filter_notes.append({"name": n, **_doc_parts(mod)})
     ref_mod = importlib.import_module("aliasing.reference")
@@ -253,10 +291,18 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     import pandas
 
     env.update(matplotlib=matplotlib.__version__, pandas=pandas.__version__, jinja2=jinja2.__version__)
+    f, a = A.ALIAS_MARGIN
+    rules = {"regimes": A.regime_rule(), "margin": f"aliasing error is at most {f:g} x the best + {a:g}",
+             "ties": f"within {A.TIE_REL:.0%} of the best (or {A.TIE_ABS:g}); times within {A.TIME_TIE_REL:.0%}",
+             "showcase": showcase_rule, "win": f"{A.WIN_REL:.0%}"}
+    show_info = {"resolution": show.resolution, "scenario": _scenario_text(scenario, df), "study_resolution": scenario.get("resolution"), "box": show.box,
+                 "skipped": show.skipped, "spread": spread,
+                 "storage": {m: closed_form(m) for m in shown}}
     loader = jinja2.Environment(loader=jinja2.PackageLoader("aliasing.report", "templates"), autoescape=jinja2.select_autoescape(["html", "html.j2"]))
     html = loader.get_template("report.html.j2").render(
-        title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary,
-        table=table.reset_index().to_dict("records"), on_front=on_front.to_dict(), metrics_doc=inspect.getdoc(metrics_mod),
+        title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary, findings=findings(cand, groups),
+        table=table, table_cols=table_cols, partial=partial, n_scenarios=n_scen, on_front=on_front.to_dict(), regimes=regimes,
+        rules=rules, show=show_info, metrics_doc=inspect.getdoc(metrics_mod),
         filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), metric_table=[
             {"name": m.name, "direction": {"lower": "lower", "higher": "higher", "zero": "closer to 0"}[m.direction], "pixels": m.pixels,
              "definition": m.definition} for m in metrics_mod.METRICS.values() if m.name in df.columns], env=env, scenario=scenario, views=views,

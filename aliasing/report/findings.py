@@ -81,21 +81,22 @@ def _winner_findings(df) -> list:
                                          f"pixel), so no method wins or loses on it here.", {"regime": rec["regime"]}))
             continue
         head = (f"{regime_label(rec)}: {_list(w.names)} tie for the least aliasing error ({', '.join(fmt_error(v) for v in w.values)})"
-                if w.tie else f"{regime_label(rec)}: {w.name} has the least aliasing error ({fmt_error(w.values[0])}, mean)")
+                if w.tie else f"{regime_label(rec)}: {w.name} has the least aliasing error (mean {fmt_error(w.values[0])})")
         parts = []
         for o in rec["obliquities"]:
             s = steps.get(o)
+            at = f"at {_deg(o)} " if len(rec["obliquities"]) > 1 else ""  # a regime of one obliquity: its label says which
             if s is None:
-                parts.append(f"at {_deg(o)} nothing is under-sampled")
+                parts.append(f"{at}nothing is under-sampled")
                 continue
             who = s["winner"] + (f" (tied with {_list(s['tied'])})" if s["tied"] else "")
             if s["next"] is None:
-                parts.append(f"at {_deg(o)} {who} is also the cheapest on the front")
+                parts.append(f"{at}{who} is also the cheapest on the front")
             elif s["error"] <= A.TIE_ABS:
-                parts.append(f"at {_deg(o)} {who} is exact to within {A.TIE_ABS:g} ({fmt_error(s['error'])}) where {s['next']}, the next "
+                parts.append(f"{at}{who} is exact to within {A.TIE_ABS:g} ({fmt_error(s['error'])}) where {s['next']}, the next "
                              f"cheaper on the front, leaves {fmt_error(s['next_error'])}, for {fmt_ratio(s['time_ratio'])} the shading time")
             else:
-                parts.append(f"at {_deg(o)} {who} has {fmt_ratio(s['error_ratio'])} less aliasing error than {s['next']} for "
+                parts.append(f"{at}{who} has {fmt_ratio(s['error_ratio'])} less aliasing error than {s['next']} for "
                              f"{fmt_ratio(s['time_ratio'])} the shading time")
         n_def = A.method_means(g, "aliasing_error")[1]
         text = head + "; " + "; ".join(parts) + "."
@@ -110,11 +111,10 @@ def _winner_findings(df) -> list:
     return out
 
 
-def _margin_findings(df) -> list:
+def _margin_findings(df, summary=None) -> list:
     """Single-metric winners the aliasing margin excludes (a method that aliases can look sharp)."""
     out = []
-    f, a = A.ALIAS_MARGIN
-    for row in A.group_summary(df):
+    for row in A.group_summary(df) if summary is None else summary:
         o = row["obliquity"]
         if not row["defined"]:
             continue
@@ -133,10 +133,6 @@ def _margin_findings(df) -> list:
                                          f"is {fmt_error(alias[raw.name])}, {fmt_ratio(ratio)} that of {best_alias.name}: outside the "
                                          f"margin, so {row[metric].name} wins ({row[metric].values[0]:.3f}).",
                                {"obliquity": o, "metric": metric, "excluded": raw.name, "winner": row[metric].name}))
-    if out:
-        out.append(Finding("margin", f"The margin: single-metric winners are chosen among the methods whose aliasing error is at most "
-                                     f"{f:g} x the best + {a:g}; scores within {A.TIE_REL:.0%} (or {A.TIE_ABS:g}) of each other "
-                                     f"are ties, times within {A.TIME_TIE_REL:.0%}.", {}))
     return out
 
 
@@ -223,6 +219,8 @@ def _blank_findings(df) -> list:
     return out
 
 
-def findings(df) -> list:
-    """Every `Finding` of a results table, in the order the report shows them."""
-    return _winner_findings(df) + _margin_findings(df) + _rotation_findings(df) + _storage_findings(df) + _blank_findings(df)
+def findings(df, summary=None) -> list:
+    """Every `Finding` of a results table, in the order the report shows them (``summary``: the
+    table's `aliasing.study.analysis.group_summary`, where the caller has it)."""
+    df = A.with_scenario_ids(df)
+    return _winner_findings(df) + _margin_findings(df, summary) + _rotation_findings(df) + _storage_findings(df) + _blank_findings(df)

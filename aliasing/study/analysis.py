@@ -21,7 +21,7 @@ from aliasing.study.spec import AXES
 __all__ = ["check_regression", "pareto_front", "pareto_table", "fit_exponent", "cost_growth", "DEFAULT_TOLERANCE", "REGIMES",
            "regime_of", "regime_rule", "method_means", "Winner", "best_of", "eligible", "ALIAS_MARGIN", "TIE_REL", "TIE_ABS",
            "TIME_TIE_REL", "group_summary", "cost_steps", "regime_fronts", "rotation_reversals", "WIN_REL", "undefined_why",
-           "showcase_scenario", "SHOWCASE_FLOOR"]
+           "showcase_scenario", "SHOWCASE_FLOOR", "with_scenario_ids", "SCENARIO_ID"]
 
 #: Tolerance for a metric the study file names none for (absolute).
 DEFAULT_TOLERANCE = 1e-9
@@ -220,6 +220,20 @@ def _scen_cols(df) -> list:
     return [c for c in AXES if c in df.columns]
 
 
+#: A column `with_scenario_ids` adds: one integer per scenario (the axes' values), so that the many
+#: means of a report group by one key instead of eight.
+SCENARIO_ID = "_scenario_id"
+
+
+def with_scenario_ids(df):
+    """``df`` with the `SCENARIO_ID` column (unchanged where it has one)."""
+    if SCENARIO_ID in df.columns:
+        return df
+    scen = _scen_cols(df)
+    ids = df.groupby(scen, dropna=False, sort=False).ngroup() if scen else 0
+    return df.assign(**{SCENARIO_ID: ids})
+
+
 def _methods_only(df):
     return df[df["method"] != "reference"] if "method" in df.columns else df
 
@@ -236,10 +250,9 @@ def method_means(df, metric: str):
     labels = list(dict.fromkeys(d["filter"]))
     if metric not in d.columns or not len(d):
         return pd.Series(np.nan, index=labels, dtype=float), 0
-    scen = _scen_cols(d)
+    d = with_scenario_ids(d)
     vals = pd.to_numeric(d[metric], errors="coerce").replace([np.inf, -np.inf], np.nan)
-    wide = vals.groupby([d[c] for c in scen] + [d["filter"]], dropna=False).mean().unstack("filter") if scen else \
-        vals.groupby(d["filter"]).mean().to_frame().T
+    wide = vals.groupby([d[SCENARIO_ID], d["filter"]]).mean().unstack("filter")
     wide = wide.reindex(columns=labels)
     some = wide.columns[wide.notna().any()]
     full = wide[some].dropna()
@@ -312,7 +325,7 @@ def group_summary(df, by: str = "obliquity", metrics=("blur", "rmse"), time: str
     ``metrics`` and the fastest ``time`` among the `eligible` methods only. Each row: {by: value,
     "n": scenarios, "aliasing": Winner, "eligible": methods, "defined": bool, metric: Winner, ...,
     "fastest": Winner} (a Winner is None where nothing was measured)."""
-    d = _methods_only(df)
+    d = with_scenario_ids(_methods_only(df))
     rows = []
     for value, g in sorted(d.groupby(by), key=lambda kv: kv[0]):
         alias, n = method_means(g, "aliasing_error")
@@ -340,7 +353,7 @@ def cost_steps(df, by: str = "obliquity", error: str = "aliasing_error", time: s
     the next cheaper method on the Pareto front of (error, time): {by, "winner", "tied", "next",
     "error", "next_error", "error_ratio" (next's error / the winner's), "time_ratio" (the winner's
     time / next's), "front"}; "next" is None where the winner is the cheapest on the front."""
-    d = _methods_only(df)
+    d = with_scenario_ids(_methods_only(df))
     out = []
     for value, g in sorted(d.groupby(by), key=lambda kv: kv[0]):
         err, _ = method_means(g, error)
@@ -363,14 +376,15 @@ def cost_steps(df, by: str = "obliquity", error: str = "aliasing_error", time: s
     return out
 
 
-def regime_fronts(df, errors=("aliasing_error", "rmse"), time: str = "time_shade_s") -> list:
-    """Per regime present (in `REGIMES` order): {"regime", "obliquities", "n" (scenarios),
-    "means": {error: Series}, "time": Series, "fronts": {error: [labels, cheapest first]}}."""
-    d = _methods_only(df)
+def regime_fronts(df, errors=("aliasing_error", "rmse"), time: str = "time_shade_s", *, include_all: bool = False) -> list:
+    """Per regime present (in `REGIMES` order), and with ``include_all`` one more for every
+    scenario ("all scenarios"): {"regime", "obliquities", "n" (scenarios), "means": {error:
+    Series}, "time": Series, "fronts": {error: [labels, cheapest first]}}."""
+    d = with_scenario_ids(_methods_only(df))
     reg = d["obliquity"].map(regime_of)
+    groups = [(name, d[reg == name]) for name, _, _ in REGIMES] + ([("all scenarios", d)] if include_all else [])
     out = []
-    for name, _, _ in REGIMES:
-        g = d[reg == name]
+    for name, g in groups:
         if not len(g):
             continue
         tim, _ = method_means(g, time)
@@ -391,7 +405,7 @@ def rotation_reversals(df, error: str = "aliasing_error", time: str = "time_shad
     rotation, no longer at some of those. One pair per method a (the b nearest it in time), as
     {"a", "b", "rotation0", "rotation", "beats": [(obliquity, b/a ratio)], "lost": [(obliquity,
     ratio at that rotation)], "kept": [...]}; [] where the study has a single rotation."""
-    d = _methods_only(df)
+    d = with_scenario_ids(_methods_only(df))
     if "rotation" not in d.columns or d["rotation"].nunique() < 2:
         return []
     rots = sorted(d["rotation"].unique())

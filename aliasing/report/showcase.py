@@ -1,0 +1,168 @@
+"""The report's showcase: one scenario (`aliasing.study.analysis.showcase_scenario`) rendered large
+enough to see, every method from one rasterization, and the region where the methods differ most.
+
+`render_showcase` makes the frames (through `aliasing.render.render`, the one frame path) at
+`SHOWCASE_MIN_RESOLUTION` or the study's resolution if larger, the per-pixel maps the filters'
+descriptors declare, and picks the crop (`differ_most`). The image strip draws rows of per-pixel
+maps over that crop: the frames themselves, then one row per entry of `STRIP_ROWS` (the signed
+difference to the reference first). A further per-pixel map (a perceptual error map, an
+interior/edge mask) is one more function in the `STRIP_ROWS` tuple (or passed to `strip_rows`):
+it receives the `Showcase` and returns its `StripRow`; nothing else changes.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+__all__ = ["SHOWCASE_MIN_RESOLUTION", "PixelMap", "StripRow", "Showcase", "render_showcase", "differ_most", "difference_row",
+           "STRIP_ROWS", "strip_rows", "shown_extent"]
+
+#: The showcase renders at least this many pixels a side, whatever the study's resolution.
+SHOWCASE_MIN_RESOLUTION = 512
+#: The crop is this fraction of the frame's height and width (a wide box: grazing planes are wide).
+CROP_FRACTION = (1 / 8, 1 / 4)
+#: A crop must lie on the surface: at least this fraction of its pixels covered.
+CROP_COVERAGE = 0.95
+
+
+@dataclass(frozen=True)
+class PixelMap:
+    """One per-pixel map of the strip: an (H, W) array (NaN: nothing to show), its colour map and
+    range."""
+
+    image: np.ndarray
+    cmap: str = "PuOr"
+    vmin: float = -0.5
+    vmax: float = 0.5
+
+
+@dataclass(frozen=True)
+class StripRow:
+    """A row of the image strip: its title, {method: PixelMap} (methods without one get an empty
+    panel), and the colour bar's label."""
+
+    title: str
+    maps: dict
+    label: str = ""
+
+
+@dataclass
+class Showcase:
+    """The showcase scenario's frames: ``frames`` {method: (H, W, 3) linear light}, the reference,
+    the coverage mask, ``maps`` {title: (array, cmap)} of the filters' diagnostics, the crop ``box``
+    (r0, r1, c0, c1), ``skipped`` {method: why} for the table's methods that cannot be rendered
+    here (frames made elsewhere, peers), and the resolution."""
+
+    scenario: dict
+    resolution: int
+    reference: np.ndarray
+    mask: np.ndarray
+    frames: dict
+    maps: dict
+    box: tuple
+    skipped: dict = field(default_factory=dict)
+    fragments: object = None
+    scene: object = None
+
+    def crop(self, image):
+        r0, r1, c0, c1 = self.box
+        return image[r0:r1, c0:c1]
+
+
+def shown_extent(mask, pad: float = 0.04) -> tuple:
+    """(r0, r1, c0, c1): the rows and columns of the frame worth showing: the covered region's
+    bounding box, ``pad`` of the frame larger on each side (a grazing plane's sky is background)."""
+    h, w = mask.shape
+    rows, cols = np.nonzero(mask.any(axis=1))[0], np.nonzero(mask.any(axis=0))[0]
+    if not len(rows):
+        return 0, h, 0, w
+    pr, pc = int(round(pad * h)), int(round(pad * w))
+    return max(0, rows[0] - pr), min(h, rows[-1] + 1 + pr), max(0, cols[0] - pc), min(w, cols[-1] + 1 + pc)
+
+
+def _box_sums(a, bh, bw):
+    """Sums of ``a`` over every bh x bw window (top-left corners), by an integral image."""
+    s = np.zeros((a.shape[0] + 1, a.shape[1] + 1))
+    s[1:, 1:] = np.cumsum(np.cumsum(a, axis=0), axis=1)
+    return s[bh:, bw:] - s[:-bh, bw:] - s[bh:, :-bw] + s[:-bh, :-bw]
+
+
+def differ_most(frames: dict, reference, mask, fraction=CROP_FRACTION) -> tuple:
+    """(r0, r1, c0, c1) of the window (``fraction`` of the frame's height and width) where the
+    methods differ most: the largest mean, over the window, of the per-pixel standard deviation
+    across methods of their absolute luminance error; among windows at least `CROP_COVERAGE`
+    covered (or as covered as any window is)."""
+    from aliasing.metrics import luminance
+
+    h, w = mask.shape
+    bh, bw = max(1, int(round(h * fraction[0]))), max(1, int(round(w * fraction[1])))
+    if not frames:
+        r0, c0 = (h - bh) // 2, (w - bw) // 2
+        return r0, r0 + bh, c0, c0 + bw
+    y = luminance(reference)
+    err = np.stack([np.abs(luminance(f) - y) for f in frames.values()])
+    spread = np.where(mask, err.std(axis=0), 0.0)
+    score = _box_sums(spread, bh, bw)
+    cover = _box_sums(mask.astype(float), bh, bw) / (bh * bw)
+    score = np.where(cover >= min(CROP_COVERAGE, cover.max()), score, -np.inf)
+    r0, c0 = np.unravel_index(int(np.argmax(score)), score.shape)
+    return int(r0), int(r0) + bh, int(c0), int(c0) + bw
+
+
+def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | None = None, background=(0.18, 0.18, 0.18)) -> Showcase:
+    """The showcase: ``scenario`` (a row's axes) built by `aliasing.study.cells.scenario_data` at
+    ``resolution`` (default: the larger of `SHOWCASE_MIN_RESOLUTION` and the study's), rasterized
+    once, the reference and every method of ``methods`` that `aliasing.render.render` knows shaded
+    from those fragments (with their diagnostics), and the crop where they differ most."""
+    from aliasing.filters import FilterOptions, get_descriptor
+    from aliasing.plan import Plan, make_plan
+    from aliasing.render import method_names, render
+    from aliasing.scene import parse_scene
+    from aliasing.study.cells import scenario_data
+
+    res = int(resolution or max(SHOWCASE_MIN_RESOLUTION, int(scenario.get("resolution", 0))))
+    scene = parse_scene(scenario_data(study["scene"], scenario, resolution=res, background=background), source="<report showcase>")
+    known = set(method_names())
+    names = [m for m in methods if m in known and m != "reference"]
+    skipped = {m: "not a method this toolkit renders (its frames were made elsewhere)" for m in methods if m not in known}
+    # one rasterization with what every method shown needs (the Jacobian for the footprint filters)
+    plan = Plan.union([make_plan(scene, filter_name=n, diagnostics=True) for n in names + ["reference"]])
+    first = render(scene, filter_name="reference", plan=plan)
+    frags, ref = first.fragments, first.image
+    frames, maps = {}, {}
+    for n in names:
+        frame = render(scene, filter_name=n, options=FilterOptions(), fragments=frags, diagnostics=True)
+        frames[n] = frame.image
+        for key, title, cmap in get_descriptor(n).maps:  # every per-pixel map the filter's descriptor declares
+            img = np.full(frags.shape, np.nan)
+            v = np.asarray(frame.diagnostics[key], float)
+            img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
+            maps[title] = (img, cmap)
+    box = differ_most(frames, ref, frags.mask)
+    return Showcase(scenario, res, ref, frags.mask, frames, maps, box, skipped, frags, scene)
+
+
+def difference_row(show: Showcase) -> StripRow:
+    """Each frame minus the reference (luminance, linear light) over the crop."""
+    from aliasing.metrics import luminance
+
+    y = luminance(show.reference)
+    maps = {n: PixelMap(np.where(show.mask, luminance(f) - y, np.nan)) for n, f in show.frames.items()}
+    return StripRow("frame - reference\n(luminance, linear light)", maps, "frame - reference")
+
+
+#: The strip's rows below the frames, in order: functions (Showcase) -> StripRow or None.
+STRIP_ROWS: tuple[Callable, ...] = (difference_row,)
+
+
+def strip_rows(show: Showcase, rows=None) -> list:
+    """The `StripRow` of every row function (default `STRIP_ROWS`) that has one for ``show``."""
+    out = []
+    for fn in STRIP_ROWS if rows is None else rows:
+        row = fn(show)
+        if row is not None:
+            out.append(row)
+    return out
