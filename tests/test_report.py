@@ -32,7 +32,7 @@ def test_report_is_self_contained_with_png_and_svg_beside_it(report):
     figdir = report.parent / "tiny_figures"
     pngs = sorted(p for p in figdir.glob("*.png") if p.stem != "footprints")  # the 3D views' screenshot has no SVG
     assert len(pngs) >= 10 and all(p.with_suffix(".svg").stat().st_size > 0 for p in pngs)
-    for section in ("Which filter wins where", "Pareto", "Method notes", "Environment and versions", "4/3", "CIEDE2000", "Heckbert"):
+    for section in ("Findings", "Winners per obliquity", "Pareto", "Method notes", "Environment and versions", "4/3", "CIEDE2000", "Heckbert"):
         assert section in html, section
 
 
@@ -94,6 +94,83 @@ def test_report_opens_its_interactive_views_in_chromium(report, tmp_path):
     assert not errors, errors
 
 
+def test_report_blanks_are_hatched_not_zero(report):
+    """The issue's two blanks, in the fixture's study: no under-sampled pixel facing the plane
+    (aliasing error at obliquity 0, every distance) and no resolvable one at the farthest distance
+    facing it (blur at 6, 0). The table holds NaN with the pixel count 0 and a note; the heatmaps
+    hatch those cells "n/a" with the note's reason, never a number; the findings count them."""
+    from matplotlib.patches import Rectangle
+
+    from aliasing.report import figures as F
+    from aliasing.study.runner import load_results
+
+    df = load_results(report.parent.parent / "results")
+    df = df[df["method"] != "reference"]
+    facing, far = df[df["obliquity"] == 0], df[(df["obliquity"] == 0) & (df["distance"] == df["distance"].max())]
+    assert facing["aliasing_error"].isna().all() and (facing["undersampled_px"] == 0).all()
+    assert facing["notes"].str.contains("aliasing_error: NaN, no under-sampled pixel").all()
+    assert far["blur"].isna().all() and (far["resolvable_px"] == 0).all() and far["notes"].str.contains("blur: NaN, no resolvable").all()
+    dist, obl = sorted(df["distance"].unique()), sorted(df["obliquity"].unique())
+    for metric, blank in (("aliasing_error", [(0, j) for j in range(len(dist))]), ("blur", [(0, len(dist) - 1)])):
+        fig = F.heatmaps(df, metric, "viridis")
+        for ax in [a for a in fig.axes if a.get_title()]:
+            at = {(round(t.get_position()[1]), round(t.get_position()[0])): t.get_text() for t in ax.texts}
+            hatched = {(round(p.get_y() + 0.5), round(p.get_x() + 0.5)) for p in ax.patches if isinstance(p, Rectangle) and p.get_hatch()}
+            for cell in blank:
+                assert at[cell] == "n/a" and cell in hatched, (metric, ax.get_title(), cell, at)
+            assert all(v != "n/a" for c, v in at.items() if c not in blank)  # the defined cells keep their numbers
+        note = " ".join(t.get_text() for t in fig.texts)
+        assert "hatched n/a" in note and ("no under-sampled pixel" if metric == "aliasing_error" else "no resolvable pixel") in note
+    html = report.read_text()
+    assert f"Aliasing error is undefined in {len(dist)} of {len(dist) * len(obl)} scenarios" in html
+    assert f"Blur is undefined in 1 of {len(dist) * len(obl)} scenarios" in html
+
+
+def test_report_showcase_is_large_with_its_rule_and_crop(report):
+    """The showcase renders at 512 x 512 though the study ran at 48 x 48, says which rule chose it,
+    and draws the crop (a quarter of the width) from the 512 frame."""
+    from html import unescape
+
+    from matplotlib.image import imread
+
+    html = unescape(report.read_text())
+    assert "rendered at 512 x 512 pixels (the study measured it at 48 x 48)" in html
+    assert "Chosen by a rule: the study's most oblique plane (obliquity 75°" in html
+    box = re.search(r"The crop \(rows (\d+)–(\d+), columns (\d+)–(\d+)\)", html)
+    r0, r1, c0, c1 = map(int, box.groups())
+    assert (r1 - r0, c1 - c0) == (64, 128) and 0 <= r0 and r1 <= 512 and 0 <= c0 and c1 <= 512
+    shot = imread(report.parent / "tiny_figures" / "showcase.png")
+    assert shot.shape[1] > 1000  # three frames a row, each several hundred pixels wide
+
+
+def test_report_takes_peers_named_with_a_colon(report, tmp_path, monkeypatch):
+    """A peer's rows (here a copy of trilinear's, as "gl:trilinear", twice as fast) join every
+    table, finding and figure of the report; the showcase, which cannot render it, says so."""
+    import shutil
+
+    import pandas as pd
+
+    from aliasing.report import showcase, views_job, write_report
+
+    class NoViews:
+        def result(self):
+            return {"error": "not needed here"}
+
+    monkeypatch.setattr(views_job, "start_report_views", lambda *a, **k: NoViews())
+    monkeypatch.setattr(showcase, "SHOWCASE_MIN_RESOLUTION", 64)  # the peer's rows are the point here, not the pictures
+    res = tmp_path / "results"
+    shutil.copytree(report.parent.parent / "results", res)
+    df = pd.read_csv(res / "results.csv")
+    peer = df[df["method"] == "trilinear"].assign(filter="gl:trilinear", method="gl:trilinear")
+    peer["time_shade_s"] /= 2
+    pd.concat([df, peer]).to_csv(res / "results.csv", index=False)
+    out = write_report(res, tmp_path / "peer.html")
+    html = out.read_text()
+    assert "Not rendered here: gl:trilinear" in html
+    assert html.count("gl:trilinear") >= 6  # summary, means table, fronts, storage, ...
+    assert "1.333x (closed form 4/3): mip_nearest" in html and "gl:trilinear" in re.search(r"Storage paid[^<]*", html).group(0)
+
+
 def test_report_without_3d_views_says_why(tmp_path, monkeypatch):
     """Where VTK cannot render off screen the report is still written, and says what to install."""
     from aliasing.report import views_job as views
@@ -104,6 +181,9 @@ def test_report_without_3d_views_says_why(tmp_path, monkeypatch):
             return {"error": "VTK could not render (test)"}
 
     monkeypatch.setattr(views, "start_report_views", lambda *a, **k: Failed())
+    from aliasing.report import showcase
+
+    monkeypatch.setattr(showcase, "SHOWCASE_MIN_RESOLUTION", 64)  # the message is the point here, not the pictures
     study = parse_study({"axes": {"distance": [2.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [32], "checks": [4],
                                   "resolution": [32]},
                          "filters": [{"name": "bilinear"}, {"name": "reference"}],

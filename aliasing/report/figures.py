@@ -14,7 +14,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from aliasing.study.analysis import pareto_front  # noqa: E402
 from aliasing.texture.colour_space import encode  # noqa: E402
 
 __all__ = ["style", "colour_of", "save", "error_vs_distance", "heatmaps", "aliasing_vs_blur", "accuracy_vs_time",
@@ -243,11 +242,15 @@ def accuracy_vs_time(df, errors=("aliasing_error", "rmse"), time="time_shade_s")
                 for k, n in enumerate(front):  # labels alternate above and below the front, neighbours crowd
                     ax.annotate(n, (t[n] * 1e3, m[n]), textcoords="offset points", xytext=(5, 3) if k % 2 else (-4, -9), fontsize=6.5,
                                 color="#222", ha="left" if k % 2 else "right")
+            ys = cells[e].to_numpy(float)
+            ys = np.maximum(ys[np.isfinite(ys)], ERROR_FLOOR)
             if not np.isfinite(rec["means"][e].to_numpy(float)).any():
                 ax.text(0.5, 0.5, f"n/a: {e.replace('_', ' ')} undefined\nin every scenario here", ha="center", va="center",
                         transform=ax.transAxes, fontsize=8, color="#444")
             ax.set_xscale("log")
             ax.set_yscale("log")
+            # explicit limits: a panel with nothing defined has no data to scale a log axis by
+            ax.set_ylim(*((ys.min() / 1.5, ys.max() * 1.5) if len(ys) else (ERROR_FLOOR, 1.0)))
             for axis in (ax.xaxis, ax.yaxis):  # a few labelled decades, no minor ticks (they cost most of the drawing)
                 axis.set_major_locator(LogLocator(base=10, subs=(1.0, 2.0, 5.0), numticks=6))
                 axis.set_major_formatter(FuncFormatter(lambda v, _: f"{v:g}"))

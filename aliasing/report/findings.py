@@ -60,7 +60,8 @@ def closed_form(method: str):
 
 
 def regime_label(rec) -> str:
-    return f"{rec['regime'].capitalize()} ({', '.join(_deg(o) for o in rec['obliquities'])}; {rec['n']} scenarios)"
+    n = rec["n"]
+    return f"{rec['regime'].capitalize()} ({', '.join(_deg(o) for o in rec['obliquities'])}; {n} scenario{'s' if n != 1 else ''})"
 
 
 def _label_method(df) -> dict:
@@ -165,7 +166,7 @@ def _storage_findings(df) -> list:
         groups.setdefault((round(float(v), 3), cf), []).append(label)
     if not groups:
         return []
-    parts = [f"{v:.3f}x" + (f" (closed form {cf})" if cf else "") + f": {_list(names)}" for (v, cf), names in sorted(groups.items())]
+    parts = [f"{v:.3f}x" + (f" (closed form {cf})" if cf else "") + f": {_list(names)}" for (v, cf), names in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1] or ""))]
     return [Finding("storage", "Storage paid, measured from the arrays against the base texture: " + "; ".join(parts) + ".",
                     {"groups": {names[0] if len(names) == 1 else tuple(names): v for (v, _), names in groups.items()}})]
 
