@@ -1,9 +1,15 @@
 """Self-contained HTML comparison reports of a study's results (Jinja2 + matplotlib).
 
 `write_report(results_dir, out_html)` reads ``results.csv`` and ``study.json``, draws every figure
-(also saved beside the page as PNG and SVG, in ``<name>_figures/``), renders the frames the image
-strips need for one representative scenario, and writes one HTML file with everything embedded
-(no network needed to view it).
+(also saved beside the page as PNG and SVG, in ``<name>_figures/``), and writes one HTML file with
+everything embedded (no network needed to view it). It opens with findings in words generated from
+the table (`aliasing.report.findings`), then shows one showcase scenario chosen by a stated rule
+and rendered large (`aliasing.report.showcase`: frames, the crop where the methods differ most,
+difference and diagnostic maps, the 3D footprint views), the winners per obliquity (single-metric
+winners only among methods within the aliasing margin, ties named), accuracy against time per
+viewing regime with its Pareto fronts, and the sweep's figures, where a metric with nothing to
+measure is a hatched n/a, never 0. The table's numbers are read by `aliasing.study.analysis`;
+methods are the table's labels, so peers and frames made elsewhere join every table.
 """
 
 from __future__ import annotations
@@ -219,7 +225,8 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other "
         "(cells where either is undefined are not drawn).")
     add("accuracy_vs_time", F.accuracy_vs_time(df), "Mean error against mean shading time per viewing regime, and over every scenario "
-        "(right); the dashed line joins the Pareto front of the means (labelled), faint points are the single cells.")
+        f"(right), on log axes (errors below {F.ERROR_FLOOR:g}, an exact method's, drawn at {F.ERROR_FLOOR:g}); the dashed line joins "
+        "the Pareto front of the means (labelled), faint points are the single cells.")
     add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
 
     shown = sorted({methods[n] for n in names}, key=F.method_rank)
