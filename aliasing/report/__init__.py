@@ -45,6 +45,8 @@ def _doc_parts(module) -> dict:
 
 #: The showcase's background: the scene files' display grey.
 REPORT_BACKGROUND = (0.18, 0.18, 0.18)
+#: The colour figure's sRGB checker (texels, checks per side) where the showcase's texture is no checker.
+ABLATION_CHECKER = (256, 16)
 
 
 def _showcase_scene_data(study, scenario) -> dict:
@@ -55,7 +57,7 @@ def _showcase_scene_data(study, scenario) -> dict:
     from aliasing.study.cells import scenario_data
 
     res = max(SHOWCASE_MIN_RESOLUTION, int(scenario.get("resolution", 0)))
-    return scenario_data(study["scene"], scenario, resolution=res, background=REPORT_BACKGROUND)
+    return scenario_data(study["scene"], scenario, resolution=res, background=REPORT_BACKGROUND, textures=study.get("textures"))
 
 
 def _extra_frames(show, scenario):
@@ -77,9 +79,12 @@ def _extra_frames(show, scenario):
         m2 = checker_plane(cam, size=10.0, repeats=5.0, distance=6.0, obliquity=70.0, rotation=0.0, subdivisions=sub)
         plane = dataclasses.replace(scene, objects=[dataclasses.replace(scene.objects[0], mesh=m2)])
         persp[label] = render(plane, filter_name=DEFAULT_MIP, interpolation=interp, options=FilterOptions()).image
-    # linear-light against encoded-space MIP averaging, on an sRGB black/white checker
-    srgb = dataclasses.replace(scene, textures={"checker": checkerboard(int(scenario["texture_size"]), int(scenario["checks"]),
-                                                                        encoding="srgb")})
+    # linear-light against encoded-space MIP averaging, on an sRGB black/white checker (the
+    # scenario's, or ABLATION_CHECKER's where the showcase shows a fixed texture)
+    size, checks = int(scenario.get("texture_size") or 0), int(scenario.get("checks") or 0)
+    if not (size and checks):
+        size, checks = ABLATION_CHECKER
+    srgb = dataclasses.replace(scene, textures={scene.objects[0].texture: checkerboard(size, checks, encoding="srgb")})
     abl = {}
     far = frags.mask.copy()
     rows = np.nonzero(frags.mask.any(axis=1))[0]
@@ -235,9 +240,10 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     for c, v in scenario.items():
         at = at[at[c] == v]
     errors = {m: float(at[at["method"] == m]["aliasing_error"].mean()) for m in shown if (at["method"] == m).any()}
-    add("showcase", F.showcase_frames(show, errors), "The showcase frames, cut to the surface, each method's aliasing error in this "
+    grid_cols = 2 if len(show.frames) + 1 in (2, 4) else 3  # the reference and the methods in full rows where that is possible
+    add("showcase", F.showcase_frames(show, errors, cols=grid_cols), "The showcase frames, cut to the surface, each method's aliasing error in this "
         "scenario from the results table in its title; the orange box is the crop below.")
-    add("strip", F.image_strip(show, strip_rows(show), cols=3), "The crop where the methods differ most, zoomed (pixels kept square), and each "
+    add("strip", F.image_strip(show, strip_rows(show), cols=grid_cols), "The crop where the methods differ most, zoomed (pixels kept square), and each "
         "frame minus the reference (luminance, linear light).")
     if show.maps:
         add("maps", F.maps_figure(show.maps, show.box, show.mask), "Per-pixel diagnostics of the showcase: levels of detail, "

@@ -73,15 +73,22 @@ def save(fig, stem) -> bytes:
 
 
 def first_slice(df, cols):
-    """The rows at the first value of each of ``cols`` (perspective interpolation, the smallest
-    number otherwise): the slice the figures show."""
-    sel = np.ones(len(df), bool)
-    for c in list(cols) + [c for c in ("subdivisions", "interpolation") if c in df.columns]:
-        if c not in df.columns:
+    """The rows at the first value of each of ``cols`` and of the subdivisions and interpolation
+    axes (perspective interpolation, the smallest number otherwise), each taken within the rows the
+    ones before it left: the slice the figures show. Where ``cols`` name texture_size or checks,
+    the texture axis is sliced first, to the checker where there is one (a fixed texture's rows
+    carry texture_size 0)."""
+    from aliasing.study.spec import CHECKER
+
+    pref = {"texture": CHECKER, "interpolation": "perspective"}
+    out = df
+    lead = ["texture"] if {"texture_size", "checks"} & set(cols) else []
+    for c in lead + list(cols) + ["subdivisions", "interpolation"]:
+        if c not in out.columns or not len(out):
             continue
-        first = "perspective" if c == "interpolation" and (df[c] == "perspective").any() else df[c].min()
-        sel &= (df[c] == first).to_numpy()
-    return df[sel]
+        first = pref[c] if c in pref and (out[c] == pref[c]).any() else (sorted(out[c].dropna().unique())[:1] or [None])[0]
+        out = out[out[c] == first]
+    return out
 
 
 def error_vs_distance(df, metric="aliasing_error"):

@@ -177,21 +177,32 @@ def _axis_value(axis, x) -> str:
     return str(x)
 
 
-def _scenario_words(rows, axes) -> str:
+def _independent(cols, rows) -> list:
+    """``cols`` less those whose value follows from one kept before them over ``rows`` (a fixed
+    texture's texture_size and checks follow from its name): named axes (strings) are kept first."""
+    cols = sorted(cols, key=lambda c: not any(isinstance(r[c], str) for r in rows))
+    kept = []
+    for c in cols:
+        if not any(len({(r[k], r[c]) for r in rows}) == len({r[k] for r in rows}) for k in kept):
+            kept.append(c)
+    return kept
+
+
+def _scenario_words(rows, axes, rows_all) -> str:
     """'at 0°: distances 2, 4, 8' style description of a set of scenarios (obliquity, distance, and
-    the other axes that vary where they matter)."""
+    the other axes that vary where they matter; ``rows_all``: every scenario of the study)."""
     by_o = {}
     for r in rows:
         by_o.setdefault(r["obliquity"], []).append(r)
     parts = []
-    others = [c for c in axes if c not in ("obliquity", "distance")]
+    others = _independent([c for c in axes if c not in ("obliquity", "distance") and axes[c] > 1], rows_all)
     for o in sorted(by_o):
         ds = {}
         for r in by_o[o]:
             ds.setdefault(r["distance"], []).append(r)
         words = []
         for dist in sorted(ds):
-            qual = [f"{c} {', '.join(_axis_value(c, x) for x in sorted({r[c] for r in ds[dist]}))}"
+            qual = [f"{c.replace('_', ' ')} {', '.join(_axis_value(c, x) for x in sorted({r[c] for r in ds[dist]}))}"
                     for c in others if len({r[c] for r in ds[dist]}) < axes[c]]
             words.append(f"{dist:g}" + (f" ({'; '.join(qual)} only)" if qual else ""))
         parts.append(f"at {_deg(o)} distance{'s' if len(words) > 1 else ''} {', '.join(words)}")
@@ -215,7 +226,7 @@ def _blank_findings(df) -> list:
             continue
         reasons = _list(sorted(set(why.dropna())))
         out.append(Finding("blank", f"{metric.replace('_', ' ').capitalize()} is undefined in {len(empty)} of {len(per)} scenarios, "
-                                    f"{_scenario_words(empty.to_dict('records'), axes)}: {reasons}. The tables and heatmaps leave those "
+                                    f"{_scenario_words(empty.to_dict('records'), axes, per.to_dict('records'))}: {reasons}. The tables and heatmaps leave those "
                                     f"cells blank (hatched, n/a), never 0.", {"metric": metric, "n": len(empty)}))
     return out
 

@@ -124,7 +124,8 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
     from aliasing.study.cells import scenario_data
 
     res = int(resolution or max(SHOWCASE_MIN_RESOLUTION, int(scenario.get("resolution", 0))))
-    scene = parse_scene(scenario_data(study["scene"], scenario, resolution=res, background=background), source="<report showcase>")
+    scene = parse_scene(scenario_data(study["scene"], scenario, resolution=res, background=background, textures=study.get("textures")),
+                        source="<report showcase>")
     known = set(method_names())
     names = [m for m in methods if m in known and m != "reference"]
     skipped = {m: "not a method this toolkit renders (its frames were made elsewhere)" for m in methods if m not in known}
