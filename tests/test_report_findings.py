@@ -163,3 +163,13 @@ def test_showcase_is_the_most_oblique_plane_where_methods_spread_most():
     assert (scenario["distance"], scenario["obliquity"]) == (8.0, 89.0)
     assert spread == {"metric": "aliasing_error", "worst": "x", "best": "y", "ratio": pytest.approx(0.40 / A.SHOWCASE_FLOOR)}
     assert "most oblique" in rule and isinstance(scenario["texture_size"], int)
+
+
+def test_blank_places_leave_out_axes_that_follow_from_the_texture():
+    """A fixed texture's rows carry texture_size and checks 0: the texture's name says it all."""
+    why = "blur: NaN, no resolvable pixel (no cell is 2 pixels wide)"
+    df = pd.concat([table([(m, d, 0, 0, 0.1, np.nan if tex == "brick" else 0.1, 0.1, 1.0, 1.0, why if tex == "brick" else np.nan)
+                           for m in ("x", "y") for d in (2, 4)]).assign(texture=tex, texture_size=size, checks=checks)
+                    for tex, size, checks in (("checker", 64, 8), ("brick", 0, 0))])
+    f = next(f for f in findings(df) if f.kind == "blank")
+    assert f.text.startswith("Blur is undefined in 2 of 4 scenarios, at 0° distances 2 (texture brick only), 4 (texture brick only)")
