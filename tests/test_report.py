@@ -145,7 +145,9 @@ def test_report_showcase_is_large_with_its_rule_and_crop(report):
 
 def test_report_takes_peers_named_with_a_colon(report, tmp_path, monkeypatch):
     """A peer's rows (here a copy of trilinear's, as "gl:trilinear", twice as fast) join every
-    table, finding and figure of the report; the showcase, which cannot render it, says so."""
+    table, finding and figure of the report; the showcase renders it through its method (the GL
+    peer on llvmpipe) and the agreement table sets it beside our trilinear, which it implements
+    (rows copied from trilinear's and the same rule: it agrees on most pixels)."""
     import shutil
 
     import pandas as pd
@@ -166,7 +168,9 @@ def test_report_takes_peers_named_with_a_colon(report, tmp_path, monkeypatch):
     pd.concat([df, peer]).to_csv(res / "results.csv", index=False)
     out = write_report(res, tmp_path / "peer.html")
     html = out.read_text()
-    assert "Not rendered here: gl:trilinear" in html
+    assert "Not rendered here" not in html
+    row = re.search(r"<td>gl:trilinear</td><td>trilinear</td><td>([0-9.]+)%</td>", html)
+    assert row and float(row.group(1)) > 50, "the agreement table pairs the peer with the filter it implements"
     assert html.count("gl:trilinear") >= 6  # summary, means table, fronts, storage, ...
     assert "1.333x (closed form 4/3): mip_nearest" in html and "gl:trilinear" in re.search(r"Storage paid[^<]*", html).group(0)
 

@@ -45,8 +45,8 @@ def showcase():
 
 def test_strip_takes_one_more_per_pixel_row():
     show = showcase()
-    base = strip_rows(show)
-    assert [r.title.split("\n")[0] for r in base] == ["frame - reference"]
+    assert [r.title.split("\n")[0] for r in strip_rows(show)][:2] == ["frame - reference", "FLIP error"]
+    base = strip_rows(show, (difference_row,))
     d = base[0].maps["m2"].image
     assert np.allclose(d[40:48, 8:24], 0.3) and np.allclose(d[:40], 0, atol=1e-3)  # luminance of a grey step is the step
 

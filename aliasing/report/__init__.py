@@ -204,7 +204,7 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     """The report's HTML, its figures written into ``figdir`` (named ``fig_name`` beside the page)."""
     from aliasing.filters import filter_names
     from aliasing.report.findings import closed_form, findings, fmt_error, fmt_ms, regime_label
-    from aliasing.report.showcase import render_showcase, strip_rows
+    from aliasing.report.showcase import AGREE_WITHIN, agreement, render_showcase, strip_rows
     from aliasing.study import analysis as A
 
     names = [n for n in F.filters_in(df) if n != "reference"]
@@ -273,7 +273,7 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
                         "eligible": ", ".join(r["eligible"]) if r["defined"] else "all (aliasing error undefined here)",
                         "blur": _winner_text(r.get("blur")), "rmse": _winner_text(r.get("rmse")),
                         "fast": _winner_text(r["fastest"], fmt_ms)})
-    cols = [c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flicker", "mean_lod", "texels_per_pixel", "storage_ratio",
+    cols = [c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flip", "flicker", "mean_lod", "texels_per_pixel", "storage_ratio",
                         "time_shade_s") if c in cand.columns]
     n_scen = cand.groupby(A._scen_cols(cand), dropna=False).ngroups
     counts = {c: A.method_means(cand, c)[1] for c in cols}
@@ -310,12 +310,16 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
              "showcase": showcase_rule, "win": f"{A.WIN_REL:.0%}"}
     show_info = {"resolution": show.resolution, "scenario": _scenario_text(scenario, df), "study_resolution": scenario.get("resolution"), "box": show.box,
                  "skipped": show.skipped, "spread": spread,
-                 "storage": {m: closed_form(m) for m in shown}}
+                 "storage": {m: closed_form(m) for m in shown}, "agreement": agreement(show), "agree_within": AGREE_WITHIN}
+    # interior against edge pixels (aliasing.pixel_sets), where the study measured the edges too
+    edge_cols = [c for c in ("aliasing_error", "rmse", "flip") if c in cand.columns and f"{c}_edges" in cand.columns]
+    edge_table = [{"filter": n, "cells": [(_fmt_cell(c, A.method_means(cand, c)[0].get(n)), _fmt_cell(c, A.method_means(cand, f"{c}_edges")[0].get(n)))
+                                          for c in edge_cols]} for n in names] if edge_cols else []
     loader = jinja2.Environment(loader=jinja2.PackageLoader("aliasing.report", "templates"), autoescape=jinja2.select_autoescape(["html", "html.j2"]))
     html = loader.get_template("report.html.j2").render(
         title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary, findings=findings(cand, groups),
         table=table, table_cols=table_cols, partial=partial, n_scenarios=n_scen, on_front=on_front.to_dict(), regimes=regimes,
-        rules=rules, show=show_info, metrics_doc=inspect.getdoc(metrics_mod),
+        rules=rules, show=show_info, edge_cols=[c.replace("_", " ") for c in edge_cols], edge_table=edge_table, metrics_doc=inspect.getdoc(metrics_mod),
         filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), metric_table=[
             {"name": m.name, "direction": {"lower": "lower", "higher": "higher", "zero": "closer to 0"}[m.direction], "pixels": m.pixels,
              "definition": m.definition} for m in metrics_mod.METRICS.values() if m.name in df.columns], env=env, scenario=scenario, views=views,

@@ -21,7 +21,7 @@ __all__ = ["style", "colour_of", "save", "error_vs_distance", "heatmaps", "alias
 
 #: Okabe & Ito (2008) colour-blind-safe palette, then grey for the reference.
 PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000"]
-MARKERS = ["o", "s", "^", "D", "v", "P", "X", "*", "h", "<", ">"]
+MARKERS = ["o", "s", "^", "D", "v", "<", ">", "p", "d", "H"]  # our filters; peers take FAMILY_MARKERS
 #: Errors below this are drawn at it on log axes (an exact method's 0 has no logarithm).
 ERROR_FLOOR = 1e-3
 
@@ -57,8 +57,17 @@ def colour_of(name, names):
     return PALETTE[i % len(PALETTE)]
 
 
+#: Peers (``family:mode``) get one marker per family, so a renderer's modes read as one family
+#: beside our filters' markers; colours still tell the modes apart.
+FAMILY_MARKERS = ("X", "P", "*", "h", "8")
+
+
 def marker_of(name, names):
-    return MARKERS[names.index(name) % len(MARKERS)]
+    if ":" in name:
+        families = list(dict.fromkeys(n.split(":", 1)[0] for n in names if ":" in n))
+        return FAMILY_MARKERS[families.index(name.split(":", 1)[0]) % len(FAMILY_MARKERS)]
+    ours = [n for n in names if ":" not in n]
+    return MARKERS[ours.index(name) % len(MARKERS)] if name in ours else MARKERS[0]
 
 
 def save(fig, stem) -> bytes:

@@ -18,7 +18,13 @@ from typing import Callable
 import numpy as np
 
 __all__ = ["SHOWCASE_MIN_RESOLUTION", "PixelMap", "StripRow", "Showcase", "render_showcase", "differ_most", "difference_row",
-           "STRIP_ROWS", "strip_rows", "shown_extent"]
+           "STRIP_ROWS", "strip_rows", "shown_extent", "flip_row", "edge_row", "agreement", "AGREE_WITHIN"]
+
+#: Two frames agree at a pixel when no channel differs by more than this (linear light; one step of
+#: an 8-bit channel, as the GL peer tests count agreement).
+AGREE_WITHIN = 1 / 255
+#: The strip shows the edge-pixel row only where edges cover at least this fraction of the crop.
+EDGE_ROW_MIN = 0.02
 
 #: The showcase renders at least this many pixels a side, whatever the study's resolution.
 SHOWCASE_MIN_RESOLUTION = 512
@@ -117,7 +123,8 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
     ``resolution`` (default: the larger of `SHOWCASE_MIN_RESOLUTION` and the study's), rasterized
     once, the reference and every method of ``methods`` that `aliasing.render.render` knows shaded
     from those fragments (with their diagnostics), and the crop where they differ most."""
-    from aliasing.filters import FilterOptions, get_descriptor
+    from aliasing.filters import FilterOptions
+    from aliasing.methods import describe
     from aliasing.plan import Plan, make_plan
     from aliasing.render import method_names, render
     from aliasing.scene import parse_scene
@@ -137,7 +144,7 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
     for n in names:
         frame = render(scene, filter_name=n, options=FilterOptions(), fragments=frags, diagnostics=True)
         frames[n] = frame.image
-        for key, title, cmap in get_descriptor(n).maps:  # every per-pixel map the filter's descriptor declares
+        for key, title, cmap in describe(n).maps:  # every per-pixel map the method's descriptor declares (a peer's: none)
             img = np.full(frags.shape, np.nan)
             v = np.asarray(frame.diagnostics[key], float)
             img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
@@ -155,8 +162,56 @@ def difference_row(show: Showcase) -> StripRow:
     return StripRow("frame - reference\n(luminance, linear light)", maps, "frame - reference")
 
 
+def flip_row(show: Showcase) -> StripRow:
+    """Each frame's per-pixel FLIP error against the reference (`aliasing.metrics.flip_map`:
+    NVIDIA's perceptual difference, 0 = indistinguishable, 1 = most different)."""
+    from aliasing.metrics import flip_map
+
+    maps = {n: PixelMap(np.where(show.mask, flip_map(f, show.reference), np.nan), "magma", 0.0, 1.0) for n, f in show.frames.items()}
+    return StripRow("FLIP error\n(perceptual, 0 to 1)", maps, "FLIP")
+
+
+def edge_row(show: Showcase) -> StripRow | None:
+    """Where the metrics' pixel sets lie (`aliasing.pixel_sets`): interior (the default set, what
+    the tables measure) and edge pixels, with each frame's absolute error on the edge pixels only,
+    so silhouette aliasing is seen apart from texture aliasing. None where edges are under
+    `EDGE_ROW_MIN` of the crop (a row of empty panels says nothing)."""
+    from aliasing.metrics import luminance
+    from aliasing.pixel_sets import edge_mask
+
+    if show.fragments is None:
+        return None
+    edges = edge_mask(show.fragments.object_id)
+    r0, r1, c0, c1 = show.box
+    if edges[r0:r1, c0:c1].mean() < EDGE_ROW_MIN:
+        return None
+    y = luminance(show.reference)
+    maps = {n: PixelMap(np.where(edges, np.abs(luminance(f) - y), np.nan), "inferno", 0.0, 0.5) for n, f in show.frames.items()}
+    return StripRow("|frame - reference|\non edge pixels only", maps, "|error| (edges)")
+
+
 #: The strip's rows below the frames, in order: functions (Showcase) -> StripRow or None.
-STRIP_ROWS: tuple[Callable, ...] = (difference_row,)
+STRIP_ROWS: tuple[Callable, ...] = (difference_row, flip_row, edge_row)
+
+
+def agreement(show: Showcase) -> list[dict]:
+    """Each method that implements one of ours (its descriptor's ``closest``, e.g. a GL mode and
+    our filter of the same rule) against that filter, on the showcase's covered pixels: the
+    fraction of pixels within `AGREE_WITHIN` in every channel, the largest difference, and each
+    one's RMS error against the reference."""
+    from aliasing.methods import describe
+
+    m = show.mask
+    out = []
+    for n, frame in show.frames.items():
+        ours = getattr(describe(n), "closest", "")
+        if not ours or ours == n or ours not in show.frames or not m.any():
+            continue
+        d = np.abs(frame[m] - show.frames[ours][m]).max(axis=1)
+        rms = {k: float(np.sqrt(np.mean((show.frames[k][m] - show.reference[m]) ** 2))) for k in (n, ours)}
+        out.append({"method": n, "ours": ours, "within": float(np.mean(d <= AGREE_WITHIN)), "max": float(d.max()),
+                    "rmse": rms[n], "rmse_ours": rms[ours]})
+    return out
 
 
 def strip_rows(show: Showcase, rows=None) -> list:
