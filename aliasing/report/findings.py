@@ -129,9 +129,12 @@ def _margin_findings(df, summary=None) -> list:
             raw = A.best_of(A.method_means(g, metric)[0], A._direction(metric))
             if raw is None or raw.name in row["eligible"]:
                 continue
-            ratio = alias[raw.name] / best_alias.values[0] if best_alias.values[0] > 0 else np.inf
+            best = float(best_alias.values[0])
+            # a ratio to an (almost) exact best says nothing: name the best's value instead
+            against = (f"{fmt_ratio(alias[raw.name] / best)} that of {best_alias.name}" if best >= A.SHOWCASE_FLOOR
+                       else f"where {best_alias.name} is exact to {fmt_error(best)}")
             out.append(Finding("margin", f"At {_deg(o)} {raw.name} would have the {word} ({raw.values[0]:.3f}), but its aliasing error "
-                                         f"is {fmt_error(alias[raw.name])}, {fmt_ratio(ratio)} that of {best_alias.name}: outside the "
+                                         f"is {fmt_error(alias[raw.name])}, {against}: outside the "
                                          f"margin, so {row[metric].name} wins ({row[metric].values[0]:.3f}).",
                                {"obliquity": o, "metric": metric, "excluded": raw.name, "winner": row[metric].name}))
     return out
