@@ -57,11 +57,13 @@ def test_reference_matches_brute_force_supersampling_on_an_oblique_plane():
     mesh = checker_plane(cam, size=4.0, repeats=2.0, distance=2.0, obliquity=70.0, rotation=23.0)
     tex = checkerboard(64, 8)
     f = rasterize(mesh, cam)
-    ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0))
+    stats = {}
+    ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0), stats=stats)
     from aliasing.raster.projective import projective_maps
 
     maps = projective_maps([mesh], cam)
-    rows, cols = np.nonzero(f.mask)
+    # pixels the plane covers entirely (the silhouette's are tested in test_reference_silhouettes.py)
+    rows, cols = np.nonzero(f.mask & (stats["coverage"] == 1.0))
     rng = np.random.default_rng(0)
     pick = rng.choice(len(rows), 30, replace=False)
     k = 400  # k x k stratified point samples: error <= (cell edges crossing a pixel) / k
@@ -104,8 +106,12 @@ def test_constant_texture_reference_is_constant_and_finite_at_grazing_angles():
         mesh = checker_plane(cam, size=100.0, repeats=50.0, distance=2.0, obliquity=obliquity)
         f = rasterize(mesh, cam)
         tex = Texture(np.full((4, 4, 3), 0.625))
-        ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0))
-        np.testing.assert_allclose(ref[f.mask], 0.625, atol=1e-12)
+        stats = {}
+        ref = reference_image(f, [mesh], cam, [tex], (0, 0, 0), stats=stats)
+        # the plane's colour over the part of each pixel it covers, black over the rest (at
+        # 89.99 degrees the plane is a sliver: its pixels are partly covered)
+        np.testing.assert_allclose(ref, np.repeat(0.625 * stats["coverage"][..., None], 3, axis=2), atol=1e-12)
+        assert stats["coverage"][f.mask].min() > 0
         chk = reference_image(f, [mesh], cam, [checkerboard(64, 8)], (0, 0, 0))
         assert np.all(np.isfinite(chk)) and chk[f.mask].min() >= 0 and chk[f.mask].max() <= 1
 

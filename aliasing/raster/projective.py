@@ -24,7 +24,7 @@ import numpy as np
 from aliasing.footprint import apply_map  # noqa: F401 (re-exported: the map is defined there)
 from aliasing.camera import Camera
 
-__all__ = ["projective_maps", "apply_map", "object_offsets", "depth_limits"]
+__all__ = ["projective_maps", "apply_map", "object_offsets", "depth_limits", "depth_keys"]
 
 
 def _pixel_affine(camera: Camera):
@@ -102,6 +102,37 @@ def depth_limits(meshes, camera: Camera) -> np.ndarray:
             lim[:, 2] = np.inf
         out.append(lim)
     return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def depth_keys(meshes, camera: Camera) -> np.ndarray:
+    """Per source triangle (k_x, k_y, k_1, k_min, k_max): an affine depth key
+    k(x, y) = k_x x + k_y y + k_1 of pixel position (x, y) on the triangle's plane, smaller is
+    nearer, and the range [k_min, k_max] that lies between the near and far planes.
+
+    Perspective: 1 / z is affine in screen space (the ray d = B (x, y, 1) meets the plane n.p =
+    n.P0 at z = (n.P0) / (n.d)), so k = -1 / z, visible for -1/near <= k <= -1/far. Orthographic:
+    z itself is affine, k = z in [near, far]. Two planes' keys differ by an affine function, so
+    which is in front is a half-plane of the screen: the reference clips pixel squares by it.
+    Degenerate (edge-on) triangles get k = 0 and an empty range."""
+    a, b = _pixel_affine(camera)
+    out = []
+    for mesh in meshes:
+        pos, _ = mesh.corners()
+        p = camera.to_camera(pos.reshape(-1, 3)).reshape(-1, 3, 3)
+        n = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
+        pn = np.einsum("ij,ij->i", p[:, 0], n)
+        key = np.zeros((len(p), 5))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            if camera.is_perspective:
+                key[:, :3] = -(n @ b) / pn[:, None]
+                key[:, 3], key[:, 4] = -1.0 / camera.near, -1.0 / camera.far
+            else:
+                key[:, :3] = (pn[:, None] * np.array([0.0, 0.0, 1.0]) - n @ a) / n[:, 2:3]
+                key[:, 3], key[:, 4] = camera.near, camera.far
+        bad = ~np.isfinite(key[:, :3]).all(axis=1)
+        key[bad] = [0.0, 0.0, 0.0, 1.0, -1.0]
+        out.append(key)
+    return np.concatenate(out) if out else np.zeros((0, 5))
 
 
 def object_offsets(meshes) -> np.ndarray:
