@@ -85,7 +85,7 @@ _SNAP = 1e-12
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _split(X, Y, s, n, a, b, c, lo, hi):
     """Cut the convex polygon in row s (n vertices) by the line a x + b y + c = 0
     (Sutherland-Hodgman, both sides at once): where a x + b y + c >= 0 into row hi, the rest into
@@ -119,7 +119,7 @@ def _split(X, Y, s, n, a, b, c, lo, hi):
     return nl, nh
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _side(X, Y, s, n, a, b, c):
     """1 when polygon s lies in a x + b y + c >= 0, -1 when wholly in < 0, 0 when the line cuts it."""
     pos = 0
@@ -129,7 +129,7 @@ def _side(X, Y, s, n, a, b, c):
     return 1 if pos == n else (-1 if pos == 0 else 0)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _area(X, Y, s, n):
     """Signed shoelace area (positive for the pixel square's vertex order and every piece cut from it)."""
     acc = 0.0
@@ -139,14 +139,14 @@ def _area(X, Y, s, n):
     return 0.5 * acc
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _copy(X, Y, s, n, d):
     for k in range(n):
         X[d, k] = X[s, k]
         Y[d, k] = Y[s, k]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _square(X, Y, s):
     """The pixel square in pixel-local coordinates, into row s."""
     X[s, 0], Y[s, 0] = 0.0, 0.0
@@ -160,7 +160,7 @@ def _square(X, Y, s):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_cell(cells, info, borders, o, i, j, acc, weight):
     """acc[0:3] += weight x colour of cell (i, j) of object o (wrapped; the border colour outside a
     border texture)."""
@@ -176,7 +176,7 @@ def _add_cell(cells, info, borders, o, i, j, acc, weight):
             acc[ch] += weight * cells[base + min(ch, nc - 1)]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _add_point(cells, info, borders, o, u, v, acc, weight):
     """acc += weight x the pattern's colour at (u, v) (cell 0 for a NaN or beyond-2^52 coordinate)."""
     fu = u * info[o, 1]
@@ -193,7 +193,7 @@ def _add_point(cells, info, borders, o, u, v, acc, weight):
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _coord_range(X, Y, s, n, m, row):
     """(min, max) of coordinate ``row`` (0: u, 1: v) over polygon s's vertices: a projective
     coordinate is quasi-linear where W keeps its sign, so these are its extremes over the polygon."""
@@ -285,7 +285,7 @@ def _exact_piece(X, Y, s, n, m, sgn, cells, info, borders, o, acc, part, budget,
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _next_line(a_g, b_g, a_w, b_w, idx, n, x_cur, x_end):
     """x where the coordinate crosses the cell boundary idx / n (clamped to [x_cur, x_end])."""
     g = idx / n
@@ -402,7 +402,7 @@ def _stratified_piece(X, Y, s, n, m, cells, info, borders, colours, o, samples, 
 # ---------------------------------------------------------------------------------------------
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _local_map(maps, t, c, r, out):
     """Triangle t's map of pixel-local coordinates (x - c, y - r)."""
     for k in range(3):
@@ -444,7 +444,7 @@ def _sampled_pixel(r, c, s0, s1, items, edges, tri_src, tri_obj, maps, keys, cel
     return hit * wgt
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _emit(X, Y, pn, po, qbase, nq, s, n, owner):
     """Append polygon s (when it has an area) to the list at rows qbase..; returns the new count,
     -1 on overflow."""
@@ -628,7 +628,7 @@ def _reference_rows(ch, nch, work, width, start, items, edges, tri_src, tri_obj,
 _BIN_ROWS = 8
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _slab_extent(sx, sy, t, y0, y1):
     """[x_lo, x_hi] of triangle t within the horizontal slab y0 <= y <= y1 (lo > hi: none)."""
     lo, hi = math.inf, -math.inf

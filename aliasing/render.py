@@ -103,7 +103,10 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     every effect on) and reports its stage counters. ``fragments``: shade these instead of
     rasterizing again (a study shades every method of a scenario from one rasterization; they must
     be the scene's, with the Jacobian where the filter reads it). ``diagnostics``: fill
-    ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order).
+    ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order; the
+    reference's ``coverage`` and ``error_bound`` are (H, W) maps). A reference frame's counters
+    carry ``reference_fallback_pixels``, ``reference_error_bound`` (the largest per-pixel bound,
+    0 when every pixel is exact) and ``reference_edge_pixels`` (pixels partly covered).
     """
     from aliasing.reference import DEFAULT_SAMPLES, reference_image
 
@@ -130,8 +133,17 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     t1 = time.perf_counter()
     diag = {}
     if name == "reference":
-        image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
+        rstats = {}
+        image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES,
+                                stats=rstats)
         counters["reference_pixels"] = int(frags.mask.sum())
+        # what the ground truth could not integrate exactly, and its largest error bound (0: exact)
+        counters["reference_fallback_pixels"] = rstats["fallbacks"]
+        counters["reference_error_bound"] = rstats["max_error_bound"]
+        counters["reference_edge_pixels"] = rstats["edge_pixels"]
+        if diagnostics:  # (H, W) maps, not covered-pixel order: the reference shades partly covered pixels too
+            diag["coverage"] = rstats["coverage"]
+            diag["error_bound"] = rstats["error_bound"]
     else:
         image = shade(frags, textures, name, options, settings.background, meshes=meshes, camera=scene.camera,
                       diagnostics=diag if diagnostics else None)

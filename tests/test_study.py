@@ -134,7 +134,10 @@ def test_check_names_each_metric_and_cell_that_moved(tmp_path, capsys):
 
 def test_ci_small_study_holds_the_committed_baseline(tmp_path):
     """The regression guard: studies/ci_small.toml against studies/baselines/ci_small.csv
-    (written by `aliasing study studies/ci_small.toml` on 2026-12-13 and committed)."""
+    (written by `aliasing study studies/ci_small.toml` on 2026-12-13 and committed; the ssim of
+    the 75-degree cells re-taken from the same command when the reference became exact at the
+    plane's far edge, where partly covered pixels now mix in the background -- every other metric
+    moved by less than 1e-13)."""
     out = tmp_path / "ci"
     assert main(["study", str(ROOT / "studies" / "ci_small.toml"), "-o", str(out), "--workers", "1", "-q"]) == 0
     assert main(["check", str(out), "--baseline", str(ROOT / "studies" / "baselines" / "ci_small.csv")]) == 0

@@ -21,7 +21,7 @@ from aliasing.render import render
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 4
+CACHE_VERSION = 5  # 5: the reference is exact at silhouettes (partly covered pixels mix in the background)
 
 
 def environment() -> dict:
@@ -156,7 +156,9 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         t0 = time.perf_counter()
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
-    ref, t_ref = _timed_once(lambda: _frame(scene, None, frags).image)
+    ref_frame, t_ref = _timed_once(lambda: _frame(scene, None, frags))
+    ref = ref_frame.image
+    ref_counters = [ref_frame.counters]
     m = frags.mask
     # uv units per pixel along the plane, for the masks (the checker has `checks` cells per texture)
     duv = frags.duv * 1.0
@@ -169,9 +171,14 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     if plan.on("temporal"):
         moving = []
         for s in shifts:  # the same plane seen from the moving eye
+            if s == (0.0, 0.0):  # the unmoved eye: the scenario's own fragments and reference
+                moving.append((scene, frags, ref))
+                continue
             moved = dataclasses.replace(scene, camera=_shifted(cam, s, scenario["distance"]))
             f2 = rasterize(meshes, moved.camera, **raster_kw)  # (the same interpolation as the frame)
-            moving.append((moved, f2, _frame(moved, None, f2).image))
+            mref = _frame(moved, None, f2)
+            ref_counters.append(mref.counters)
+            moving.append((moved, f2, mref.image))
         common = np.logical_and.reduce([mv[1].mask for mv in moving])
     rows = []
     for fspec in filters:
@@ -183,10 +190,14 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         row = dict(scenario)
         row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
                    pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
-        def motion(fspec=fspec):
+        def motion(fspec=fspec, image=image):
             if moving is None:
                 return [], [], np.zeros_like(m)
-            return [_frame(mv[0], fspec, mv[1]).image for mv in moving], [mv[2] for mv in moving], common
+            refs = [mv[2] for mv in moving]
+            if fspec.name == "reference":  # its moving frames are the references already made
+                return refs, refs, common
+            # the unmoved eye's frame is the one just rendered
+            return [image if mv[1] is frags else _frame(mv[0], fspec, mv[1]).image for mv in moving], refs, common
 
         inputs = MetricInputs(image, ref, m, under, resolv, motion, uv_error)
         for name in study.metrics:  # the registry (aliasing.metrics.METRICS) computes each
@@ -207,6 +218,11 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         row["time_raster_s"] = t_raster
         row["time_shade_s"] = best
         row["time_reference_s"] = t_ref
+        # the ground truth's own exactness over the scenario's reference frames (the moving ones
+        # included): pixels integrated otherwise, and the largest per-pixel error bound (0: exact)
+        row["reference_fallback_px"] = sum(int(rc.get("reference_fallback_pixels", 0)) for rc in ref_counters)
+        row["reference_error_bound"] = max(float(rc.get("reference_error_bound", 0.0)) for rc in ref_counters)
+        row["reference_edge_px"] = int(ref_frame.counters.get("reference_edge_pixels", 0))
         row["time_frame_s"] = t_raster + best
         row.update({f"env_{k}": v for k, v in environment().items()})
         if frames_dir is not None:
