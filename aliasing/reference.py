@@ -207,11 +207,86 @@ def _coord_range(X, Y, s, n, m, row):
 
 
 @njit(cache=True)
+def _cross(ax, ay, bx, by):
+    return ax * by - ay * bx
+
+
+@njit(cache=True)
+def _band_cells(X, Y, s, n, m, rb, nb, jb0, jb1, ia, swapped, cells, info, borders, o, part, tmp):
+    """Add the cells jb0 .. jb1 (along coordinate ``rb``, nb cells per unit) of the convex strip in
+    row s, whose cell index along the other coordinate is ia, to ``part``; returns the strip's area.
+
+    The part of the strip below the line g = (j + 1) / nb is a convex polygon: the strip's vertices
+    below it (a chain through the lowest vertex: g is quasi-linear, so it rises monotonically
+    along both sides from there) and the two points where the line crosses the sides. As g steps
+    up, the chain grows by whole vertices and its shoelace sum by their terms, so each cell costs
+    the two crossing points and three cross products: area(below g_{j+1}) - area(below g_j)."""
+    vr, wr = tmp, tmp + 1  # rows holding G = m_rb . (x, y, 1), W and g = G / W per vertex
+    lo = 0
+    for k in range(n):
+        G = m[rb, 0] * X[s, k] + m[rb, 1] * Y[s, k] + m[rb, 2]
+        W = m[2, 0] * X[s, k] + m[2, 1] * Y[s, k] + m[2, 2]
+        X[vr, k], Y[vr, k], X[wr, k] = G, W, G / W
+        if X[wr, k] < X[wr, lo]:
+            lo = k
+    total = _area(X, Y, s, n)
+    f = lo   # the chain's last vertex going forwards (k + 1) ...
+    b = lo   # ... and backwards (k - 1) from the lowest one
+    chain = 0.0  # shoelace terms along the chain b -> ... -> lo -> ... -> f (forward order)
+    below = 0.0
+    steps = 0
+    for j in range(jb0, jb1):
+        g = (j + 1) / nb
+        # grow the chain by every vertex below g, on either side (each vertex once)
+        while steps < n - 1:
+            fn = f + 1 if f + 1 < n else 0
+            if X[wr, fn] <= g:
+                chain += _cross(X[s, f], Y[s, f], X[s, fn], Y[s, fn])
+                f = fn
+                steps += 1
+                continue
+            bp = b - 1 if b > 0 else n - 1
+            if X[wr, bp] <= g:
+                chain += _cross(X[s, bp], Y[s, bp], X[s, b], Y[s, b])
+                b = bp
+                steps += 1
+                continue
+            break
+        if steps >= n - 1:  # the whole strip is below g (rounding at its top vertex)
+            a_new = total
+        else:
+            # where the line G - g W = 0 crosses the side f -> f + 1 and the side b - 1 -> b
+            fn = f + 1 if f + 1 < n else 0
+            bp = b - 1 if b > 0 else n - 1
+            ha = X[vr, f] - g * Y[vr, f]
+            hb = X[vr, fn] - g * Y[vr, fn]
+            t = ha / (ha - hb) if ha != hb else 0.0
+            fx, fy = X[s, f] + t * (X[s, fn] - X[s, f]), Y[s, f] + t * (Y[s, fn] - Y[s, f])
+            ha = X[vr, bp] - g * Y[vr, bp]
+            hb = X[vr, b] - g * Y[vr, b]
+            t = ha / (ha - hb) if ha != hb else 1.0
+            bx, by = X[s, bp] + t * (X[s, b] - X[s, bp]), Y[s, bp] + t * (Y[s, b] - Y[s, bp])
+            a_new = 0.5 * (chain + _cross(bx, by, X[s, b], Y[s, b]) + _cross(X[s, f], Y[s, f], fx, fy) + _cross(fx, fy, bx, by))
+        if swapped:
+            _add_cell(cells, info, borders, o, j, ia, part, a_new - below)
+        else:
+            _add_cell(cells, info, borders, o, ia, j, part, a_new - below)
+        below = a_new
+    if swapped:
+        _add_cell(cells, info, borders, o, jb1, ia, part, total - below)
+    else:
+        _add_cell(cells, info, borders, o, ia, jb1, part, total - below)
+    return total
+
+
+@njit(cache=True)
 def _exact_piece(X, Y, s, n, m, sgn, cells, info, borders, o, acc, part, budget, tmp):
     """Add the exact integral of object o's pattern over the convex piece in row s (pixel-local
     coordinates, ``m`` the local map, sgn W > 0 on it) to acc; returns (its area, True), or
     (0, False) with acc untouched when it touches more than ``budget`` cells or its coordinates
-    are too large for a cell index. Uses rows tmp .. tmp + 5 and ``part`` as scratch."""
+    are too large for a cell index. The piece is cut into strips between the lines of the
+    coordinate fewer of whose lines cross it, each strip swept along the other (`_band_cells`).
+    Uses rows tmp .. tmp + 4 and ``part`` as scratch."""
     nu, nv = info[o, 1], info[o, 2]
     umin, umax = _coord_range(X, Y, s, n, m, 0)
     vmin, vmax = _coord_range(X, Y, s, n, m, 1)
@@ -223,20 +298,25 @@ def _exact_piece(X, Y, s, n, m, sgn, cells, info, borders, o, acc, part, budget,
         area = _area(X, Y, s, n)
         _add_cell(cells, info, borders, o, i0, j0, acc, area)
         return area, True
-    if i1 - i0 + 1 > budget:
+    swapped = i1 - i0 > j1 - j0
+    if swapped:  # strips between v lines, cells along u
+        ra, na, a0, a1, rb, nb = 1, nv, j0, j1, 0, nu
+    else:
+        ra, na, a0, a1, rb, nb = 0, nu, i0, i1, 1, nv
+    if a1 - a0 + 1 > budget:
         return 0.0, False
     part[0] = part[1] = part[2] = 0.0
-    rest, strip, spare, cell, band_a, band_b = tmp, tmp + 1, tmp + 2, tmp + 3, tmp + 4, tmp + 5
+    rest, strip, spare = tmp, tmp + 1, tmp + 2
     _copy(X, Y, s, n, rest)
     nr = n
     work = 0
     area = 0.0
-    for i in range(i0, i1 + 1):
-        # the strip between u = i / nu and (i + 1) / nu: cut off the part with u < (i + 1) / nu
-        if i < i1:
-            g = (i + 1) / nu
-            ns, nt = _split(X, Y, rest, nr, sgn * (m[0, 0] - g * m[2, 0]), sgn * (m[0, 1] - g * m[2, 1]),
-                            sgn * (m[0, 2] - g * m[2, 2]), strip, spare)
+    for ia in range(a0, a1 + 1):
+        # the strip between the lines ia / na and (ia + 1) / na: cut off the part below the upper one
+        if ia < a1:
+            g = (ia + 1) / na
+            ns, nt = _split(X, Y, rest, nr, sgn * (m[ra, 0] - g * m[2, 0]), sgn * (m[ra, 1] - g * m[2, 1]),
+                            sgn * (m[ra, 2] - g * m[2, 2]), strip, spare)
             if ns < 0:
                 return 0.0, False
             rest, spare = spare, rest
@@ -246,35 +326,20 @@ def _exact_piece(X, Y, s, n, m, sgn, cells, info, borders, o, acc, part, budget,
             srow, ns = rest, nr
         if ns < 3:
             continue
-        va, vb = _coord_range(X, Y, srow, ns, m, 1)
-        ja, jb = np.int64(math.floor(va * nv)), np.int64(math.floor(vb * nv))
+        ga, gb = _coord_range(X, Y, srow, ns, m, rb)
+        ja, jb = np.int64(math.floor(ga * nb)), np.int64(math.floor(gb * nb))
         work += jb - ja + 1
         if work > budget:
             return 0.0, False
         if ja == jb:
             a = _area(X, Y, srow, ns)
-            _add_cell(cells, info, borders, o, i, ja, part, a)
+            if swapped:
+                _add_cell(cells, info, borders, o, ja, ia, part, a)
+            else:
+                _add_cell(cells, info, borders, o, ia, ja, part, a)
             area += a
-            continue
-        # the strip's cells between consecutive v lines: cut off the part with v < (j + 1) / nv
-        cur, nb = srow, ns
-        for j in range(ja, jb + 1):
-            if j < jb:
-                g = (j + 1) / nv
-                other = band_a if cur != band_a else band_b  # never the strip's rows: rest is still needed
-                nc_, nt = _split(X, Y, cur, nb, sgn * (m[1, 0] - g * m[2, 0]), sgn * (m[1, 1] - g * m[2, 1]),
-                                 sgn * (m[1, 2] - g * m[2, 2]), cell, other)
-                if nc_ < 0:
-                    return 0.0, False
-                cur, nb = other, nt
-                if nc_ >= 3:
-                    a = _area(X, Y, cell, nc_)
-                    _add_cell(cells, info, borders, o, i, j, part, a)
-                    area += a
-            elif nb >= 3:
-                a = _area(X, Y, cur, nb)
-                _add_cell(cells, info, borders, o, i, j, part, a)
-                area += a
+        else:
+            area += _band_cells(X, Y, srow, ns, m, rb, nb, ja, jb, ia, swapped, cells, info, borders, o, part, tmp + 3)
     for ch in range(3):
         acc[ch] += part[ch]
     return area, True

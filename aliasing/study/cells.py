@@ -129,6 +129,19 @@ def _timed_once(fn):
     return out, dt
 
 
+def _timed_reference(scene, frags, repeats: int):
+    """(the reference `Frame`, its shading time): the best of ``repeats`` frames, as the filters'
+    times are (a one-shot time on a loaded machine was up to 5x a warm one); a frame during which
+    numba compiled anything is not counted, so a recorded time never includes compilation."""
+    log = compile_log()
+    n = len(log.compiled)
+    frame = _frame(scene, None, frags)
+    best = frame.timings["shade"] if len(log.compiled) == n else np.inf
+    for _ in range(max(1, repeats) - 1 if np.isfinite(best) else max(1, repeats)):
+        best = min(best, _frame(scene, None, frags).timings["shade"])
+    return frame, best
+
+
 def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False) -> list[dict]:
     """Rows (one per filter spec in ``filters``) for one scenario of ``study``.
 
@@ -137,7 +150,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     shading, and shifted frames are rendered only for the flicker metric. ``full=True`` forces
     every effect on (the benchmark's baseline). The caller warms the process first
     (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes loading a kernel;
-    a compilation during the one-shot reference timing is caught and timed again.
+    a compilation during the reference's timing is caught and not counted.
     """
     scene, frags, plan = scenario_fragments(study, scenario, full=full)
     cam, tex, mesh = scene.camera, scene.textures["checker"], scene.objects[0].mesh
@@ -156,7 +169,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         t0 = time.perf_counter()
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
-    ref_frame, t_ref = _timed_once(lambda: _frame(scene, None, frags))
+    ref_frame, t_ref = _timed_reference(scene, frags, study.repeats)
     ref = ref_frame.image
     ref_counters = [ref_frame.counters]
     m = frags.mask
@@ -182,11 +195,14 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         common = np.logical_and.reduce([mv[1].mask for mv in moving])
     rows = []
     for fspec in filters:
-        frame = _frame(scene, fspec, frags, diagnostics=True)
-        image, diag = frame.image, frame.diagnostics
-        best = np.inf
-        for _ in range(study.repeats):  # best of repeats of the shading stage, warm
-            best = min(best, _frame(scene, fspec, frags).timings["shade"])
+        if fspec.name == "reference":  # the scenario's reference, made and timed once above
+            image, diag, best = ref, {}, t_ref
+        else:
+            frame = _frame(scene, fspec, frags, diagnostics=True)
+            image, diag = frame.image, frame.diagnostics
+            best = np.inf
+            for _ in range(study.repeats):  # best of repeats of the shading stage, warm
+                best = min(best, _frame(scene, fspec, frags).timings["shade"])
         row = dict(scenario)
         row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
                    pixels=int(m.sum()), undersampled_px=int(under.sum()), resolvable_px=int(resolv.sum()))
