@@ -428,7 +428,8 @@ def _stratified_piece(X, Y, s, n, m, cells, info, borders, colours, o, samples, 
     bound is h w (dc n_lines + 2 |c|max): the midpoint rule's error is at most h times the total
     variation of the scanline integral, to which a cell boundary adds at most dc times its
     horizontal extent w and the piece's two sides at most |c|max w each (a scanline point sampled
-    instead adds dc h w)."""
+    instead adds dc h w), and never more than dc area + |c|max |estimated area - area| (both
+    the estimate and the integral average the colours)."""
     area = _area(X, Y, s, n)
     nu, nv = info[o, 1], info[o, 2]
     umin, umax = _coord_range(X, Y, s, n, m, 0)
@@ -446,6 +447,7 @@ def _stratified_piece(X, Y, s, n, m, cells, info, borders, colours, o, samples, 
     h = (ymax - ymin) / k
     dc, cabs = colours[o, 1] - colours[o, 0], colours[o, 2]
     bound = h * (xmax - xmin) * (dc * lines + 2.0 * cabs)
+    length = 0.0  # the sub-scanlines' estimate of the area
     for q in range(k):
         y = ymin + (q + 0.5) * h
         # the piece's extent along this scanline: where it crosses the polygon's edges
@@ -457,9 +459,12 @@ def _stratified_piece(X, Y, s, n, m, cells, info, borders, colours, o, samples, 
                 x = X[s, e] + (y - ya) * (X[s, e2] - X[s, e]) / (yb - ya)
                 xl, xr = min(xl, x), max(xr, x)
         if xr > xl:
+            length += h * (xr - xl)
             if _scanline(m, y, xl, xr, cells, info, borders, o, acc, h, cap):
                 bound += dc * h * (xr - xl)
-    return area, bound
+    # both the estimate and the integral are averages of the colours times an area: never
+    # further apart than dc times the area plus |c|max times the two areas' difference
+    return area, min(bound, dc * area + cabs * abs(length - area))
 
 
 # ---------------------------------------------------------------------------------------------

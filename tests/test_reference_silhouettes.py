@@ -205,3 +205,70 @@ def test_a_constant_texture_gives_coverage_times_colour_plus_background(obliquit
         np.testing.assert_allclose(stats["coverage"], 1.0, atol=1e-12)
     else:  # the plane's far edge (200 sin(obliquity) away) crosses the top rows
         assert 0 < stats["edge_pixels"] <= 16 * 3 and np.all(stats["coverage"][f.mask][-16 * 8:] == 1.0)
+
+
+# ---------------------------------------------------------------------------------------------
+# the fallbacks say how far off they may be, per pixel
+# ---------------------------------------------------------------------------------------------
+
+
+def test_stratified_error_stays_within_its_bound_on_every_pixel():
+    """Sub-scanlines everywhere (``method="stratified"``, 4 and 16 per cell boundary): against the
+    exact result, every pixel's error is within the bound it reports, and the bound shrinks about
+    4x with 4x the sub-scanlines (it is h w (dc n_lines + 2 |c|max), h the spacing)."""
+    cam, meshes, textures = _silhouette_scene()
+    exact, _, _ = _ref(cam, meshes, textures)
+    bounds = []
+    for samples in (4, 16):
+        img, stats, _ = _ref(cam, meshes, textures, samples=samples, method="stratified")
+        err = np.abs(img - exact).max(axis=2)
+        assert np.all(err <= stats["error_bound"] + 1e-12), (err - stats["error_bound"]).max()
+        assert stats["fallbacks"] == np.count_nonzero(stats["coverage"]) and stats["max_error_bound"] > 0
+        bounds.append(stats["error_bound"])
+    covered = bounds[0] > 0
+    assert np.all(bounds[1] <= bounds[0] + 1e-15)
+    # mostly 4x smaller (K rounds to whole sub-scanlines, and a bound past dc x area is capped there)
+    assert np.median(bounds[1][covered] / bounds[0][covered]) < 0.3
+
+
+def test_pixels_past_the_cell_budget_fall_back_with_a_bound():
+    """A plane seen at 89.9 degrees out to 1e5 repeats of a 64-check texture: pixels near its far
+    edge touch more cells than `CELL_BUDGET`; they are integrated by sub-scanlines, and two runs
+    at different densities differ by no more than the sum of their bounds."""
+    from aliasing.reference import CELL_BUDGET, STRATIFIED
+
+    cam = Camera(width=8, height=8, fov_y=60, near=0.1, far=1e6)
+    mesh = checker_plane(cam, size=2e4, repeats=1e5, distance=1.0, obliquity=89.9)
+    tex = checkerboard(64, 64)
+    a, sa, _ = _ref(cam, [mesh], [tex], samples=1)
+    b, sb, _ = _ref(cam, [mesh], [tex], samples=16)
+    fell = sa["status"] == STRATIFIED
+    assert fell.any() and CELL_BUDGET > 1000
+    assert np.all(np.abs(a - b).max(axis=2) <= sa["error_bound"] + sb["error_bound"] + 1e-12)
+    assert np.all(sa["error_bound"][~fell] == 0) and np.all(np.isfinite(a))
+    # the bound is capped by the colour range (both results average the same colours)
+    assert np.all(sa["error_bound"][fell] > 0) and sa["max_error_bound"] <= 1.0 + 1e-9
+
+
+def test_a_pixel_with_too_many_pieces_is_point_sampled_and_says_so():
+    """200 triangles (a 10 x 10 grid of quads at random depths) inside one pixel: more pieces than
+    `MAX_PIECES`. That pixel falls back to 16 x 16 point samples, its bound is the colour range,
+    and it holds; the pixels around stay exact."""
+    from aliasing.reference import MAX_PIECES, SAMPLED
+
+    rng = np.random.default_rng(3)
+    cam = pixel_camera(6, 6)
+    g = 3.05 + 0.09 * np.arange(11)
+    quads = []
+    for i in range(10):
+        for j in range(10):
+            quads.append(_quad(cam, [[g[i], g[j]], [g[i + 1], g[j]], [g[i + 1], g[j + 1]], [g[i], g[j + 1]]], rng.uniform(2, 8)))
+    assert 2 * len(quads) > MAX_PIECES
+    pos = np.concatenate([q.positions for q in quads])
+    tris = np.concatenate([q.triangles + 4 * k for k, q in enumerate(quads)])
+    uvs = np.concatenate([q.uv for q in quads])
+    img, stats, _ = _ref(cam, [Mesh(pos, uvs, tris)], [_constant(0.8)])
+    assert stats["status"][3, 3] == SAMPLED and stats["fallbacks"] == 1
+    exact = 0.81 * 0.8 + 0.19 * np.array(BG)  # the quads cover [3.05, 3.95]^2 of the pixel
+    assert np.abs(img[3, 3] - exact).max() <= stats["error_bound"][3, 3]
+    assert stats["error_bound"][3, 3] == pytest.approx(0.8 - min(BG))
