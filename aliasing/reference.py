@@ -64,7 +64,7 @@ MAX_ROWS = 512
 #: beyond it the piece falls back to sub-scanlines.
 CELL_BUDGET = REFERENCE_PIXEL_WORK // 16
 #: Most visible pieces (and vertices per piece) a pixel's visibility keeps before it falls back.
-MAX_PIECES = 64
+MAX_PIECES = 96
 MAX_VERTS = 32
 #: Point samples per side of the visibility fallback.
 FALLBACK_GRID = 16
@@ -75,6 +75,8 @@ _HUGE = 4.0e15
 EXACT, STRATIFIED, SAMPLED = 0, 1, 2
 #: Relative size below which two depth keys count as the same plane (no cut: the earlier wins).
 _SAME_PLANE = 1e-12
+#: A piece of at most this area is rounding (a sliver where two pieces share an edge): dropped.
+_SLIVER = 1e-15
 #: Coverage within this of 0 or 1 is rounding (a pixel's pieces' areas, each to ~1e-16): it snaps.
 _SNAP = 1e-12
 
@@ -516,9 +518,9 @@ def _sampled_pixel(r, c, s0, s1, items, edges, tri_src, tri_obj, maps, keys, cel
 
 @njit(cache=True)
 def _emit(X, Y, pn, po, qbase, nq, s, n, owner):
-    """Append polygon s (when it has an area) to the list at rows qbase..; returns the new count,
-    -1 on overflow."""
-    if n < 3:
+    """Append polygon s (when it has an area past rounding) to the list at rows qbase..; returns the
+    new count, -1 on overflow."""
+    if n < 3 or _area(X, Y, s, n) <= _SLIVER:
         return nq
     if nq >= MAX_PIECES or n > MAX_VERTS:
         return -1
@@ -529,78 +531,137 @@ def _emit(X, Y, pn, po, qbase, nq, s, n, owner):
 
 
 @njit(cache=True)
+def _edge_line(X, Y, s, n, e):
+    """(a, b, c) of polygon s's edge e as a line, a x + b y + c >= 0 on the polygon's side (its
+    pieces are all positively oriented, inside to the left)."""
+    e2 = e + 1 if e + 1 < n else 0
+    ax, ay, bx, by = X[s, e], Y[s, e], X[s, e2], Y[s, e2]
+    a, b = -(by - ay), bx - ax
+    return a, b, -(a * ax + b * ay)
+
+
+@njit(cache=True)
+def _cut_outside(X, Y, s, n, poly, npoly, owner, pn, po, qbase, nq, cur, nxt, out):
+    """Cut polygon s by the edge lines of the convex polygon ``poly``: the parts outside go to the
+    list at qbase (with ``owner``). Returns (count, vertices of the part inside poly, its row:
+    ``cur`` or ``nxt``); count -1 on overflow."""
+    _copy(X, Y, s, n, cur)
+    for e in range(npoly):
+        a, b, c = _edge_line(X, Y, poly, npoly, e)
+        if a == 0.0 and b == 0.0:
+            continue  # a repeated vertex
+        side = _side(X, Y, cur, n, a, b, c)
+        if side == 1:
+            continue
+        if side == -1:
+            return _emit(X, Y, pn, po, qbase, nq, cur, n, owner), 0, cur
+        nl, nh = _split(X, Y, cur, n, a, b, c, out, nxt)
+        if nl < 0:
+            return -1, 0, cur
+        nq = _emit(X, Y, pn, po, qbase, nq, out, nl, owner)
+        if nq < 0:
+            return -1, 0, cur
+        cur, nxt = nxt, cur
+        n = nh
+        if n < 3:
+            return nq, 0, cur
+    return nq, n, cur
+
+
+@njit(cache=True)
 def _visible_pieces(r, c, s0, s1, items, edges, tri_src, keys, X, Y, pn, po, tmp):
-    """The pixel square cut into convex pieces, each owned by the nearest triangle over it (-1:
-    nothing, the background). Returns (count, first row) of the list, count -1 on overflow. The
-    lists live in rows 0 .. 2 MAX_PIECES - 1 (current and next, alternating); rows tmp ..
-    tmp + 2 are scratch."""
-    base, qbase = 0, MAX_PIECES
-    _square(X, Y, base)
-    pn[base] = 4
-    po[base] = -1
-    npieces = 1
-    cur, nxt, out = tmp, tmp + 1, tmp + 2
+    """The parts of the pixel square that triangles cover, as convex pieces each owned by the
+    nearest triangle over it (the rest is background). Returns (count, first row) of the list,
+    count -1 on overflow.
+
+    Each triangle in turn: T = the square inside its three edges and between its near and far
+    planes; every earlier piece p overlapping T keeps p outside T, and inside T the part where its
+    owner is nearer (a half-plane of k_owner - k_t); T less those parts becomes the new
+    triangle's. Pieces of one surface only share edges, so a mesh without overlaps adds one piece
+    per triangle and cuts nothing. Lists live in rows [0, 2 MAX_PIECES) (current and next), the
+    new triangle's pieces in [2, 4) x MAX_PIECES, scratch in tmp .. tmp + 4."""
+    base, qbase, ta, tb = 0, MAX_PIECES, 2 * MAX_PIECES, 3 * MAX_PIECES
+    cur, nxt, out, trow, back = tmp, tmp + 1, tmp + 2, tmp + 3, tmp + 4
+    npieces = 0
     for q in range(s0, s1):
         t = items[q]
         s = tri_src[t]
         kx, ky = keys[s, 0], keys[s, 1]
         k1 = keys[s, 2] + kx * c + ky * r
+        # T: the square within t's edges and its near and far planes
+        _square(X, Y, cur)
+        n = 4
+        for h in range(5):
+            if h < 3:
+                a, b = edges[t, h, 0], edges[t, h, 1]
+                cc = edges[t, h, 2] + a * c + b * r
+            elif h == 3:  # k >= k_min
+                a, b, cc = kx, ky, k1 - keys[s, 3]
+            else:  # k <= k_max
+                a, b, cc = -kx, -ky, keys[s, 4] - k1
+            side = _side(X, Y, cur, n, a, b, cc)
+            if side == 1:
+                continue
+            if side == -1:
+                n = 0
+                break
+            nl, nh = _split(X, Y, cur, n, a, b, cc, out, nxt)
+            if nl < 0:
+                return -1, 0
+            cur, nxt = nxt, cur
+            n = nh
+            if n < 3:
+                break
+        if n < 3 or _area(X, Y, cur, n) <= _SLIVER or n > MAX_VERTS:
+            if n > MAX_VERTS:
+                return -1, 0
+            continue
+        _copy(X, Y, cur, n, trow)
+        nT = n
+        _copy(X, Y, trow, nT, ta)
+        pn[ta] = nT
+        nt = 1
         nq = 0
         for p in range(base, base + npieces):
-            n = pn[p]
             owner = po[p]
-            _copy(X, Y, p, n, cur)
-            # the part outside t (its three edges, the near and far planes) keeps its owner
-            for h in range(5):
-                if h < 3:
-                    a, b = edges[t, h, 0], edges[t, h, 1]
-                    cc = edges[t, h, 2] + a * c + b * r
-                elif h == 3:  # k >= k_min
-                    a, b, cc = kx, ky, k1 - keys[s, 3]
-                else:  # k <= k_max
-                    a, b, cc = -kx, -ky, keys[s, 4] - k1
-                side = _side(X, Y, cur, n, a, b, cc)
-                if side == 1:
-                    continue
-                if side == -1:
-                    nq = _emit(X, Y, pn, po, qbase, nq, cur, n, owner)
-                    n = 0
-                    break
-                nl, nh = _split(X, Y, cur, n, a, b, cc, out, nxt)
-                if nl < 0:
-                    return -1, 0
-                nq = _emit(X, Y, pn, po, qbase, nq, out, nl, owner)
-                if nq < 0:
-                    return -1, 0
-                cur, nxt = nxt, cur
-                n = nh
-                if n < 3:
-                    break
+            nq, ni, irow = _cut_outside(X, Y, p, pn[p], trow, nT, owner, pn, po, qbase, nq, cur, nxt, out)
             if nq < 0:
                 return -1, 0
-            if n < 3:
+            if ni < 3:
                 continue
-            # inside t: t's where it is nearer than the owner (k_owner - k_t > 0, a half-plane)
-            if owner < 0:
-                nq = _emit(X, Y, pn, po, qbase, nq, cur, n, t)
+            # inside T: the owner keeps where it is nearer (k_owner - k_t < 0)
+            so = tri_src[owner]
+            a, b = keys[so, 0] - kx, keys[so, 1] - ky
+            cc = keys[so, 2] + keys[so, 0] * c + keys[so, 1] * r - k1
+            if abs(a) + abs(b) + abs(cc) <= _SAME_PLANE * (abs(kx) + abs(ky) + abs(k1)):
+                nb = ni  # the same plane: the earlier keeps it all
+                _copy(X, Y, irow, ni, back)
             else:
-                so = tri_src[owner]
-                a, b = keys[so, 0] - kx, keys[so, 1] - ky
-                cc = keys[so, 2] + keys[so, 0] * c + keys[so, 1] * r - k1
-                scale = abs(kx) + abs(ky) + abs(k1)
-                if abs(a) + abs(b) + abs(cc) <= _SAME_PLANE * scale:
-                    nq = _emit(X, Y, pn, po, qbase, nq, cur, n, owner)  # the same plane: the earlier keeps it
-                else:
-                    nl, nh = _split(X, Y, cur, n, a, b, cc, out, nxt)
-                    if nl < 0:
-                        return -1, 0
-                    nq = _emit(X, Y, pn, po, qbase, nq, out, nl, owner)
-                    if nq >= 0:
-                        nq = _emit(X, Y, pn, po, qbase, nq, nxt, nh, t)
+                other = nxt if irow == cur else cur
+                nb, _ = _split(X, Y, irow, ni, a, b, cc, back, other)
+                if nb < 0:
+                    return -1, 0
+            if nb < 3 or _area(X, Y, back, nb) <= _SLIVER:
+                continue
+            nq = _emit(X, Y, pn, po, qbase, nq, back, nb, owner)
             if nq < 0:
                 return -1, 0
-        base, qbase = qbase, base  # the new list becomes the current one
+            # ... and t loses it: its pieces less the back part
+            ntn = 0
+            for k in range(nt):
+                ntn, _, _ = _cut_outside(X, Y, ta + k, pn[ta + k], back, nb, t, pn, po, tb, ntn, cur, nxt, out)
+                if ntn < 0:
+                    return -1, 0
+            ta, tb = tb, ta
+            nt = ntn
+        # the new list: the earlier pieces as cut, then t's
+        for k in range(nt):
+            nq = _emit(X, Y, pn, po, qbase, nq, ta + k, pn[ta + k], t)
+            if nq < 0:
+                return -1, 0
+        base, qbase = qbase, base
         npieces = nq
+        ta, tb = 2 * MAX_PIECES, 3 * MAX_PIECES
     return npieces, base
 
 
@@ -622,12 +683,12 @@ def _reference_rows(ch, nch, work, width, start, items, edges, tri_src, tri_obj,
     thread with all of them)."""
     acc = np.zeros(3)  # scratch, once per range (a heap allocation per pixel cost more than many pixels' work)
     part = np.zeros(3)
-    rows = 2 * MAX_PIECES + 8
+    rows = 4 * MAX_PIECES + 8
     X = np.empty((rows, MAX_VERTS + 8))
     Y = np.empty((rows, MAX_VERTS + 8))
-    pn = np.zeros(2 * MAX_PIECES, np.int64)
-    po = np.zeros(2 * MAX_PIECES, np.int64)
-    tmp = 2 * MAX_PIECES
+    pn = np.zeros(rows, np.int64)
+    po = np.zeros(rows, np.int64)
+    tmp = 4 * MAX_PIECES
     ml = np.empty((3, 3))
     for k in range(ch, work.shape[0], nch):
         p = work[k]

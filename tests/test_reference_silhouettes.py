@@ -272,3 +272,25 @@ def test_a_pixel_with_too_many_pieces_is_point_sampled_and_says_so():
     exact = 0.81 * 0.8 + 0.19 * np.array(BG)  # the quads cover [3.05, 3.95]^2 of the pixel
     assert np.abs(img[3, 3] - exact).max() <= stats["error_bound"][3, 3]
     assert stats["error_bound"][3, 3] == pytest.approx(0.8 - min(BG))
+
+
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+
+@settings(max_examples=30, deadline=None)
+@given(obliquity=st.floats(0.0, 89.9), rotation=st.floats(-90.0, 90.0), distance=st.floats(0.5, 20.0), size=st.floats(0.05, 50.0),
+       shift=st.tuples(st.floats(-1.0, 1.0), st.floats(-1.0, 1.0)), subdivisions=st.integers(1, 3))
+def test_any_plane_partitions_every_pixel(obliquity, rotation, distance, size, shift, subdivisions):
+    """For any plane (in view or not, edge-on or not, sub-pixel or filling the frame), each pixel's
+    coverage lies in [0, 1] and a constant texture shows exactly cov x c + (1 - cov) x background:
+    the visible pieces and the background partition every pixel square."""
+    cam = Camera(width=12, height=12, fov_y=60)
+    mesh = checker_plane(cam, size=size, repeats=3.0, distance=distance, obliquity=obliquity, rotation=rotation,
+                         subdivisions=subdivisions)
+    mesh = Mesh(mesh.positions + np.array([shift[0], shift[1], 0.0]) * distance, mesh.uv, mesh.triangles)
+    img, stats, f = _ref(cam, [mesh], [_constant(0.625)])
+    cov = stats["coverage"]
+    assert np.all((cov >= 0) & (cov <= 1)) and stats["fallbacks"] == 0
+    np.testing.assert_allclose(img, cov[..., None] * 0.625 + (1 - cov[..., None]) * np.array(BG), atol=1e-12)
+    # a pixel whose centre the rasterizer covers is at least partly covered
+    assert np.all(cov[f.mask] > 0)
