@@ -10,20 +10,23 @@ projective map of its triangle's plane (`aliasing.raster.projective`).
 Method (exact; every step is a cut of a convex polygon by a straight line of the screen):
 
 1. Visibility. The triangles are clipped like the rasterizer's (near plane, guard band) and binned
-   to the pixels their projection overlaps. A pixel starts as one piece, the square, owned by the
-   background; each overlapping triangle, in scene order, cuts every piece by its three edges and
-   by the near and far planes (a depth key k(x, y), -1/z in perspective, z orthographic, is affine
-   in screen space, `depth_keys`), and the part inside where it is nearer than the piece's owner
-   (k_t - k_owner is affine too: a half-plane) becomes its piece. The pieces are convex and
-   partition the square exactly, whatever the overlaps (interpenetrating planes included); equal
-   depth keeps the earlier triangle, as the rasterizer's strict z-test does.
+   to the pixels their projection overlaps. Each overlapping triangle t, in scene order, takes
+   T = the square within its three edges and its near and far planes (a depth key k(x, y), -1/z
+   in perspective, z orthographic, is affine in screen space, `depth_keys`), less the parts of
+   earlier pieces whose owner is nearer there (k_t - k_owner is affine too: a half-plane), and
+   those pieces lose what t takes. The pieces are convex and disjoint and, with the background
+   (what no piece covers), partition the square, whatever the overlaps (interpenetrating planes
+   included); equal depth keeps the earlier triangle, as the rasterizer's strict z-test does. A
+   mesh without overlaps cuts nothing: one piece per triangle in the pixel.
 2. Integration. A cell boundary u = i / n_u is the line U - g W = 0 of the screen (projective maps
-   keep lines), so each piece is cut into strips between consecutive u lines, each strip into cells
-   between consecutive v lines, and every cell piece adds (its shoelace area) x (its cell's colour).
-   The cell index of a piece is the strip's and band's, never a rounded evaluation, and u, v are
-   quasi-linear on a convex piece (extremes at its vertices), so the strips and bands to visit are
-   known from the vertices. The work is one cut per cell the piece touches (a pixel inside one
-   cell costs four map evaluations).
+   keep lines), so each piece is cut into strips between consecutive lines of one coordinate
+   (the one fewer of whose lines cross it), and each strip swept along the other: the part of
+   the strip below the line g is its vertices below g (a chain from its lowest vertex) and two
+   crossing points, so every cell costs two points and three cross products, and adds (its
+   area) x (its cell's colour). The cell index of a piece is the strip's and band's, never a
+   rounded evaluation, and u, v are quasi-linear on a convex piece (extremes at its vertices),
+   so the strips and bands to visit are known from the vertices. A pixel inside one cell costs
+   four map evaluations.
 
 The result is exact to rounding (the areas of a pixel's pieces sum to 1 to ~1e-16).
 
@@ -46,7 +49,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.jit import CHUNK, n_chunks
+from aliasing.jit import n_chunks
 from aliasing.limits import MAX_REFERENCE_SAMPLES, REFERENCE_PIXEL_WORK
 from aliasing.raster.clip import clip_triangles
 from aliasing.raster.projective import depth_keys, depth_limits, object_offsets, projective_maps

@@ -97,8 +97,9 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     override them): the one way a frame is made (the CLI, studies, the report, the views and the
     distortion statistics all call it).
 
-    ``filter_name="reference"`` renders the ground truth (`aliasing.reference`) with
-    ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`). The frame follows
+    ``filter_name="reference"`` renders the ground truth (`aliasing.reference`): exact, with
+    ``reference_samples`` sub-scanlines per cell boundary (default `DEFAULT_SAMPLES`) where a pixel
+    falls back. The frame follows
     ``plan`` (default: `aliasing.plan.make_plan` for this scene and filter; `Plan.full()` forces
     every effect on) and reports its stage counters. ``fragments``: shade these instead of
     rasterizing again (a study shades every method of a scenario from one rasterization; they must
