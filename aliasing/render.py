@@ -92,13 +92,18 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     override them): the one way a frame is made (the CLI, studies, the report, the views and the
     distortion statistics all call it).
 
-    ``filter_name="reference"`` renders the ground truth (`aliasing.reference`) with
-    ``reference_samples`` sub-scanlines per pixel (default `DEFAULT_SAMPLES`). The frame follows
+    ``filter_name="reference"`` renders the ground truth (`aliasing.reference`): exact, with
+    ``reference_samples`` sub-scanlines per cell boundary (default `DEFAULT_SAMPLES`) where a pixel
+    falls back. The frame follows
     ``plan`` (default: `aliasing.plan.make_plan` for this scene and filter; `Plan.full()` forces
     every effect on) and reports its stage counters. ``fragments``: shade these instead of
     rasterizing again (a study shades every method of a scenario from one rasterization; they must
     be the scene's, with the Jacobian where the filter reads it). ``diagnostics``: fill
-    ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order).
+    ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order; the
+    reference's ``coverage`` and ``error_bound`` are (H, W) maps). A reference frame's counters
+    carry ``reference_fallback_pixels``, ``reference_error_bound`` (the largest per-pixel bound,
+    0 when every pixel is exact) and ``reference_edge_pixels`` (pixels partly covered).
+
 
     A peer (``gl:...``, ``oiio:...``, ``mitsuba:...``; `aliasing.methods`) draws the same scene
     itself; a missing peer fails here, before any work, naming the extra. Its frame keeps our
@@ -143,8 +148,17 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
         timings = {"raster": t1 - t0, "shade": peer.timings["shade"], "setup": peer.timings.get("setup", 0.0)}
         return Frame(np.asarray(peer.image, dtype=np.float64), frags, name, timings, counters, plan, diag, alignment)
     if name == "reference":
-        image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES)
+        rstats = {}
+        image = reference_image(frags, meshes, scene.camera, textures, settings.background, samples=reference_samples or DEFAULT_SAMPLES,
+                                stats=rstats)
         counters["reference_pixels"] = int(frags.mask.sum())
+        # what the ground truth could not integrate exactly, and its largest error bound (0: exact)
+        counters["reference_fallback_pixels"] = rstats["fallbacks"]
+        counters["reference_error_bound"] = rstats["max_error_bound"]
+        counters["reference_edge_pixels"] = rstats["edge_pixels"]
+        if diagnostics:  # (H, W) maps, not covered-pixel order: the reference shades partly covered pixels too
+            diag["coverage"] = rstats["coverage"]
+            diag["error_bound"] = rstats["error_bound"]
     else:
         image = shade(frags, textures, name, options, settings.background, meshes=meshes, camera=scene.camera,
                       diagnostics=diag if diagnostics else None)

@@ -22,7 +22,7 @@ from aliasing.render import render
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 5  # 5: metrics over pixel sets (interior by default), texture axis, flip
+CACHE_VERSION = 6  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes
 
 
 def environment() -> dict:
@@ -152,6 +152,15 @@ def _timed_once(fn):
     return out, dt
 
 
+def _timed_reference(scene, frags, repeats: int):
+    """(the reference `Frame`, its shading time): the best of ``repeats`` frames after the first,
+    as the filters' times are (a one-shot time on a loaded machine was up to 5x a warm one); the
+    first (`_timed_once`) takes any compilation, so a recorded time never includes it."""
+    frame, _ = _timed_once(lambda: _frame(scene, None, frags))
+    best = min(_frame(scene, None, frags).timings["shade"] for _ in range(max(1, repeats)))
+    return frame, best
+
+
 def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full: bool = False) -> list[dict]:
     """Rows (one per filter spec in ``filters``) for one scenario of ``study``.
 
@@ -160,7 +169,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
     shading, and shifted frames are rendered only for the flicker metric. ``full=True`` forces
     every effect on (the benchmark's baseline). The caller warms the process first
     (`aliasing.study.warmup.ensure_warm`), so that no recorded time includes loading a kernel;
-    a compilation during the one-shot reference timing is caught and timed again.
+    a compilation during the reference's timing is caught and not counted.
     """
     scene, frags, plan = scenario_fragments(study, scenario, full=full)
     cam, mesh = scene.camera, scene.objects[0].mesh
@@ -180,30 +189,43 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         t0 = time.perf_counter()
         rasterize(meshes, cam, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
-    ref, t_ref = _timed_once(lambda: _frame(scene, None, frags).image)
+    ref_frame, t_ref = _timed_reference(scene, frags, study.repeats)
+    ref = ref_frame.image
+    ref_counters = [ref_frame.counters]
     # flicker: frames under sub-pixel motion, and the reference's
     shifts = [(0.0, 0.0)] + [((k * 0.37) % 1.0, (k * 0.61) % 1.0) for k in range(1, study.flicker_frames)]
     moving = None
     if plan.on("temporal"):
         moving = []
         for s in shifts:  # the same plane seen from the moving eye
+            if s == (0.0, 0.0):  # the unmoved eye: the scenario's own fragments and reference
+                moving.append((scene, frags, ref))
+                continue
             moved = dataclasses.replace(scene, camera=_shifted(cam, s, scenario["distance"]))
             f2 = rasterize(meshes, moved.camera, **raster_kw)  # (the same interpolation as the frame)
-            moving.append((moved, f2, _frame(moved, None, f2).image))
+            mref = _frame(moved, None, f2)
+            ref_counters.append(mref.counters)
+            moving.append((moved, f2, mref.image))
     rows = []
     for fspec in filters:
-        frame = _frame(scene, fspec, frags, diagnostics=True)
-        image, diag = frame.image, frame.diagnostics
-        best = np.inf
-        for _ in range(study.repeats):  # best of repeats of the shading stage, warm
-            best = min(best, _frame(scene, fspec, frags).timings["shade"])
+        if fspec.name == "reference":  # the scenario's reference, made and timed once above
+            image, diag, best = ref, {}, t_ref
+        else:
+            frame = _frame(scene, fspec, frags, diagnostics=True)
+            image, diag = frame.image, frame.diagnostics
+            best = np.inf
+            for _ in range(study.repeats):  # best of repeats of the shading stage, warm
+                best = min(best, _frame(scene, fspec, frags).timings["shade"])
         row = dict(scenario)
         row.update(filter=fspec.key, method=fspec.name, options=str(fspec.options), temporal_frames=len(moving) if moving else 0,
                    encoding=tex.encoding, texture_width=tex.width, texture_height=tex.height)
 
-        def motion(fspec=fspec):
-            return ([_frame(mv[0], fspec, mv[1]).image for mv in moving], [mv[2] for mv in moving],
-                    [mv[1].object_id for mv in moving])
+        def motion(fspec=fspec, image=image):
+            refs, ids = [mv[2] for mv in moving], [mv[1].object_id for mv in moving]
+            if fspec.name == "reference":  # its moving frames are the references already made
+                return refs, refs, ids
+            # the unmoved eye's frame is the one just rendered
+            return [image if mv[1] is frags else _frame(mv[0], fspec, mv[1]).image for mv in moving], refs, ids
 
         # the metrics over each pixel set (aliasing.metrics.measure: the registry and the one set rule),
         # with the pattern's cells (checks or texels) for the under-sampled and resolvable pixels
@@ -219,6 +241,11 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         row["time_raster_s"] = t_raster
         row["time_shade_s"] = best
         row["time_reference_s"] = t_ref
+        # the ground truth's own exactness over the scenario's reference frames (the moving ones
+        # included): pixels integrated otherwise, and the largest per-pixel error bound (0: exact)
+        row["reference_fallback_px"] = sum(int(rc.get("reference_fallback_pixels", 0)) for rc in ref_counters)
+        row["reference_error_bound"] = max(float(rc.get("reference_error_bound", 0.0)) for rc in ref_counters)
+        row["reference_edge_px"] = int(ref_frame.counters.get("reference_edge_pixels", 0))
         row["time_frame_s"] = t_raster + best
         row.update({f"env_{k}": v for k, v in environment().items()})
         if frames_dir is not None:
