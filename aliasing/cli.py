@@ -53,6 +53,12 @@ def _render(args) -> int:
         f"shade {frame.timings['shade']:.3f} s, write {t3 - t2:.3f} s",
         file=sys.stderr,
     )
+    if frame.filter == "reference":  # the ground truth says how exact it is, per frame
+        fallback = int(frame.counters.get("reference_fallback_pixels", 0))
+        edges = int(frame.counters.get("reference_edge_pixels", 0))
+        print(f"  reference: exact on every pixel ({edges} partly covered)" if not fallback else
+              f"  reference: {fallback} pixels by a fallback, largest per-pixel error bound "
+              f"{frame.counters.get('reference_error_bound', 0.0):.3g} (the rest exact)", file=sys.stderr)
     return 0
 
 

@@ -52,6 +52,26 @@ def test_cli_render_formats_and_overrides(tmp_path, capsys):
     assert "filter point" in err and "raster" in err
 
 
+def test_cli_render_of_the_reference_says_how_exact_it_is(tmp_path, capsys, monkeypatch):
+    """A reference frame reports its exactness: every pixel exact here (the example has
+    silhouettes: its partly covered pixels are counted), or the fallback pixels and their bound."""
+    assert main(["render", str(EXAMPLE), "-o", str(tmp_path / "r.png"), "--filter", "reference"]) == 0
+    err = capsys.readouterr().err
+    assert "reference: exact on every pixel (" in err and "partly covered)" in err
+    import aliasing.render as R
+
+    real = R.render
+
+    def with_fallback(*a, **k):
+        frame = real(*a, **k)
+        frame.counters.update(reference_fallback_pixels=3, reference_error_bound=0.25)
+        return frame
+
+    monkeypatch.setattr(R, "render", with_fallback)  # the CLI imports render when it runs
+    assert main(["render", str(EXAMPLE), "-o", str(tmp_path / "r2.png"), "--filter", "reference"]) == 0
+    assert "reference: 3 pixels by a fallback, largest per-pixel error bound 0.25" in capsys.readouterr().err
+
+
 @pytest.mark.parametrize(
     "args, message",
     [
