@@ -48,7 +48,7 @@ __all__ = ["run_study", "write_atomic", "load_results", "ResultsError", "estimat
 NUMERIC_COLUMNS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flip", "flicker", "uv_error", "mean_lod",
                    "texels_per_pixel", "storage_bytes", "storage_ratio", "time_raster_s", "time_shade_s", "time_reference_s",
                    "time_frame_s", "pixels", "undersampled_px", "resolvable_px", "temporal_frames", "covered_px", "edge_px",
-                   "texture_width", "texture_height")
+                   "texture_width", "texture_height", "reference_fallback_px", "reference_error_bound", "reference_edge_px")
 
 
 def _prepare(out: Path):

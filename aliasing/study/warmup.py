@@ -27,7 +27,7 @@ from aliasing.jit import compile_log
 __all__ = ["miniature", "prepare", "compile_unit", "ensure_warm", "units_for"]
 
 #: The reference's compile cost in seconds (filters carry theirs in their descriptors).
-_REFERENCE_COST = 17.0
+_REFERENCE_COST = 21.0  # measured 2026-12-14 after the silhouette-exact reference (was 17)
 
 
 def miniature(study):
