@@ -20,7 +20,8 @@ __all__ = ["style", "colour_of", "save", "error_vs_distance", "heatmaps", "alias
            "storage_bars", "showcase_frames", "image_strip", "maps_figure", "pair_figure"]
 
 #: Okabe & Ito (2008) colour-blind-safe palette, then grey for the reference.
-PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000"]
+PALETTE = ["#0072B2", "#E69F00", "#009E73", "#D55E00", "#CC79A7", "#56B4E9", "#F0E442", "#000000",
+           "#882255", "#44AA99", "#999933", "#AA4499"]  # Okabe-Ito, then Paul Tol's muted (colour-blind safe) past eight methods
 MARKERS = ["o", "s", "^", "D", "v", "<", ">", "p", "d", "H"]  # our filters; peers take FAMILY_MARKERS
 #: Errors below this are drawn at it on log axes (an exact method's 0 has no logarithm).
 ERROR_FLOOR = 1e-3
