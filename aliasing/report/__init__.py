@@ -190,6 +190,9 @@ def _scenario_text(scenario, df) -> str:
         v = scenario[c]
         return f"{v:g}{units.get(c, '')}" if isinstance(v, float) else str(v)
 
+    # a fixed texture (an image) has no checker size or check count: its 0 there is not an axis value
+    fixed = scenario.get("texture", "checker") != "checker"
+    order = [c for c in order if not (fixed and c in ("texture_size", "checks") and not scenario[c])]
     return ", ".join(f"{c.replace('_', ' ')} {val(c)}" for c in order)
 
 
