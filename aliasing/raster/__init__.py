@@ -70,30 +70,35 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         all_tri.append(src.astype(np.int32))
         all_obj.append(np.full(len(src), obj, dtype=np.int32))
     h, w = camera.height, camera.width
-    depth = np.full((h, w), np.inf)
-    tri_out = np.full((h, w), -1, dtype=np.int32)
-    obj_out = np.full((h, w), -1, dtype=np.int32)
-    uv_out = np.zeros((h, w, 2))
-    duv_out = np.zeros((h, w, 2, 2) if jacobian else (1, 1, 2, 2))
-    zcam = np.full((h, w) if extras else (1, 1), np.inf)
-    bary_out = np.zeros((h, w, 3) if extras else (1, 1, 3))
+    # uninitialised: the kernel fills each band's rows (empty pixel values) before covering them,
+    # in parallel; numpy's single-threaded fills and first touch of these ~64 MB (1024^2) took
+    # longer than the covering itself
+    depth = np.empty((h, w))
+    tri_out = np.empty((h, w), dtype=np.int32)
+    obj_out = np.empty((h, w), dtype=np.int32)
+    uv_out = np.empty((h, w, 2))
+    duv_out = np.empty((h, w, 2, 2) if jacobian else (1, 1, 2, 2))
+    zcam = np.empty((h, w) if extras else (1, 1))
+    bary_out = np.empty((h, w, 3) if extras else (1, 1, 3))
+    mask = np.empty((h, w), dtype=np.bool_)
     counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
-    if all_pos and sum(len(p) for p in all_pos):
-        cam = np.ascontiguousarray(np.concatenate(all_pos))
-        uv = np.ascontiguousarray(np.concatenate(all_uv))
-        screen = camera.project(cam)  # (T, 3, 2)
-        raster_kernel(
-            np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]),
-            np.ascontiguousarray(cam[..., 2]), uv,
-            np.concatenate(all_tri), np.concatenate(all_obj),
-            float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
-            jacobian, extras, perspective_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, counts,
-        )
+    if not all_pos:  # no mesh: the kernel still fills the empty frame
+        all_pos, all_uv, all_tri, all_obj = [np.zeros((0, 3, 3))], [np.zeros((0, 3, 2))], [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
+    cam = np.ascontiguousarray(np.concatenate(all_pos))
+    uv = np.ascontiguousarray(np.concatenate(all_uv))
+    screen = camera.project(cam) if len(cam) else np.zeros((0, 3, 2))  # (T, 3, 2)
+    raster_kernel(
+        np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]),
+        np.ascontiguousarray(cam[..., 2]), uv,
+        np.concatenate(all_tri), np.concatenate(all_obj),
+        float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
+        jacobian, extras, perspective_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
+    )
     if counters is not None:
         tot = counts.sum(axis=0)
         counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
                         pixels_written=int(tot[2]), jacobians=int(tot[2]) if jacobian else 0)
     return Fragments(
-        mask=tri_out >= 0, depth=depth, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
+        mask=mask, depth=depth, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
         uv=uv_out, duv=duv_out if jacobian else None, bary=bary_out if extras else None,
     )

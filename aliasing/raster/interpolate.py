@@ -30,15 +30,17 @@ def perspective_barycentrics(a0s, a1s, z0, z1, z2):
     .. [1] Texture-mapping notes, "Recall: Screen Space Barycentric Weights" (``shared/reference``).
     """
     d = z0 * z1 + z1 * (z2 - z0) * a0s + z0 * (z2 - z1) * a1s
-    return z1 * z2 * a0s / d, z0 * z2 * a1s / d
+    inv = 1.0 / d  # one division per pixel, not two (the rasterizer's hot path)
+    return z1 * z2 * a0s * inv, z0 * z2 * a1s * inv
 
 
 @njit(cache=True, inline="always")
-def projective_derivative(value, dnum, dden, den):
-    """Derivative of a quotient q = N / D given q, dN, dD and D: dq = (dN - q dD) / D.
+def projective_derivative(value, dnum, dden, inv_den):
+    """Derivative of a quotient q = N / D given q, dN, dD and 1 / D: dq = (dN - q dD) / D.
 
     Under perspective, attribute / z and 1 / z are affine in screen space (N = sum alpha'_i a_i / z_i,
     D = sum alpha'_i / z_i), so this is the exact derivative of a perspective-correct attribute with
-    respect to a pixel coordinate, not a finite difference.
+    respect to a pixel coordinate, not a finite difference. It takes 1 / D, shared by the four
+    derivatives of (u, v): divisions dominated the rasterizer's time per pixel.
     """
-    return (dnum - value * dden) / den
+    return (dnum - value * dden) * inv_den

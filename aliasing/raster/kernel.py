@@ -36,6 +36,16 @@ def _edge(ax, ay, bx, by, px, py):
 
 
 @njit(cache=True, inline="always")
+def _edge_setup(ax, ay, bx, by):
+    """The directed edge a->b in `_edge`'s canonical order, as (start x, start y, dx, dy, sign):
+    `_edge` at p is sign * (dx (py - y) - dy (px - x)), the same operations in the same order
+    (bitwise the same value), with the order decided once per triangle instead of per pixel."""
+    if _less(bx, by, ax, ay):
+        return bx, by, ax - bx, ay - by, -1.0
+    return ax, ay, bx - ax, by - ay, 1.0
+
+
+@njit(cache=True, inline="always")
 def _inside(e, top_left):
     return e > 0.0 or (e == 0.0 and top_left)
 
@@ -49,10 +59,197 @@ def _is_top_left(ax, ay, bx, by):
     return dy < 0.0 or (dy == 0.0 and bx > ax)
 
 
+@njit(cache=True)
+def _raster_band(
+    band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
+    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
+):
+    """One band of BAND_ROWS rows, all triangles (serial: the parallel driver runs the bands)."""
+    height, width = depth.shape
+    n_tri = sx.shape[0]
+    r_lo = band * BAND_ROWS
+    r_hi = min(height, r_lo + BAND_ROWS)
+    # counters kept in registers and written once per band (per-pixel writes to the shared
+    # array were measured to triple the kernel's time through false sharing)
+    n_persp = 0
+    n_tests = 0
+    n_written = 0
+    # the band's rows start empty for the depth test; the buffers come uninitialised
+    # (np.empty), so this first touch is spread over the threads
+    for r in range(r_lo, r_hi):
+        for c in range(width):
+            depth[r, c] = np.inf
+            tri_out[r, c] = -1
+    for t in range(n_tri):
+        x0, x1, x2 = sx[t, 0], sx[t, 1], sx[t, 2]
+        y0, y1, y2 = sy[t, 0], sy[t, 1], sy[t, 2]
+        # (1) bounding box of pixel centres, clipped to this band
+        ymin = min(y0, min(y1, y2))
+        ymax = max(y0, max(y1, y2))
+        r0 = max(r_lo, int(np.ceil(max(ymin - 0.5, -1.0))))
+        r1 = min(r_hi - 1, int(np.floor(min(ymax - 0.5, height + 1.0))))
+        if r0 > r1:
+            continue
+        xmin = min(x0, min(x1, x2))
+        xmax = max(x0, max(x1, x2))
+        c0 = max(0, int(np.ceil(max(xmin - 0.5, -1.0))))
+        c1 = min(width - 1, int(np.floor(min(xmax - 0.5, width + 1.0))))
+        if c0 > c1:
+            continue
+        area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
+        scale = max(1.0, max(max(abs(x0), abs(x1)), max(abs(x2), max(abs(y0), max(abs(y1), abs(y2))))))
+        if abs(area) <= 16.0 * _EPS * scale * scale:
+            continue  # degenerate: repeated or collinear vertices, or a numerical sliver
+        # edges opposite v0, v1, v2, directed so that the interior is positive
+        flip = area < 0.0
+        if flip:
+            area = -area
+            ea = (x2, y2, x1, y1, x0, y0, x2, y2, x1, y1, x0, y0)
+        else:
+            ea = (x1, y1, x2, y2, x2, y2, x0, y0, x0, y0, x1, y1)
+        tl0 = _is_top_left(ea[0], ea[1], ea[2], ea[3])
+        tl1 = _is_top_left(ea[4], ea[5], ea[6], ea[7])
+        tl2 = _is_top_left(ea[8], ea[9], ea[10], ea[11])
+        # each edge in its canonical direction, once per triangle (the same values `_edge` gives)
+        p0x, p0y, d0x, d0y, s0 = _edge_setup(ea[0], ea[1], ea[2], ea[3])
+        p1x, p1y, d1x, d1y, s1 = _edge_setup(ea[4], ea[5], ea[6], ea[7])
+        p2x, p2y, d2x, d2y, s2 = _edge_setup(ea[8], ea[9], ea[10], ea[11])
+        za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
+        persp_t = perspective and not (persp_auto and za == zb and zb == zc)
+        # d(alpha'_i)/dx and /dy are constant over the triangle
+        dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        dax1 = (y2 - y0) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        day1 = (x0 - x2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        dax2 = -dax0 - dax1
+        day2 = -day0 - day1
+        inv_area = 1.0 / area
+        u0, u1, u2 = uv[t, 0, 0], uv[t, 1, 0], uv[t, 2, 0]
+        v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
+        # the constant derivatives: affine ones of (u, v), and of D = sum alpha'_i / z_i and
+        # N_u = sum alpha'_i u_i / z_i, N_v likewise (per triangle, not per pixel)
+        dux = dax0 * u0 + dax1 * u1 + dax2 * u2
+        duy = day0 * u0 + day1 * u1 + day2 * u2
+        dvx = dax0 * v0 + dax1 * v1 + dax2 * v2
+        dvy = day0 * v0 + day1 * v1 + day2 * v2
+        ddx = dax0 / za + dax1 / zb + dax2 / zc
+        ddy = day0 / za + day1 / zb + day2 / zc
+        dnux = dax0 * u0 / za + dax1 * u1 / zb + dax2 * u2 / zc
+        dnuy = day0 * u0 / za + day1 * u1 / zb + day2 * u2 / zc
+        dnvx = dax0 * v0 / za + dax1 * v1 / zb + dax2 * v2 / zc
+        dnvy = day0 * v0 / za + day1 * v1 / zb + day2 * v2 / zc
+        for r in range(r0, r1 + 1):
+            py = r + 0.5
+            # the row's span from the three edges' crossings, widened: the exact test decides
+            lo = xmin - 0.5
+            hi = xmax + 0.5
+            for k in range(3):
+                ax, ay, bx, by = ea[4 * k], ea[4 * k + 1], ea[4 * k + 2], ea[4 * k + 3]
+                slope = ay - by  # dE/dpx
+                if slope != 0.0:
+                    cross = ax + (bx - ax) * (py - ay) / (by - ay)
+                    if slope > 0.0:
+                        lo = max(lo, cross)
+                    else:
+                        hi = min(hi, cross)
+            cs = max(c0, int(np.floor(max(lo, -2.0) - 0.5)) - 2)
+            ce = min(c1, int(np.ceil(min(hi, width + 2.0) - 0.5)) + 2)
+            # the row's part of each edge function
+            t0r = d0x * (py - p0y)
+            t1r = d1x * (py - p1y)
+            t2r = d2x * (py - p2y)
+            for c in range(cs, ce + 1):
+                px = c + 0.5
+                # (2) coverage with the top-left rule
+                e0 = s0 * (t0r - d0y * (px - p0x))
+                if not _inside(e0, tl0):
+                    continue
+                e1 = s1 * (t1r - d1y * (px - p1x))
+                if not _inside(e1, tl1):
+                    continue
+                e2 = s2 * (t2r - d2y * (px - p2x))
+                if not _inside(e2, tl2):
+                    continue
+                # (3) screen-space barycentrics alpha'
+                a0s = e0 * inv_area
+                a1s = e1 * inv_area
+                a2s = 1.0 - a0s - a1s
+                # (4) world-space barycentrics alpha (notes' formula) and depth
+                if persp_t:
+                    a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                    n_persp += 1
+                else:
+                    a0, a1 = a0s, a1s
+                a2 = 1.0 - a0 - a1
+                zz = a0 * za + a1 * zb + a2 * zc
+                zd = depth_from_z(zz, near, far)
+                # (5) z-buffer on z'
+                if zd > far:
+                    continue
+                if depth_test:
+                    n_tests += 1
+                    if not (zd < depth[r, c]):
+                        continue
+                n_written += 1
+                depth[r, c] = zd
+                tri_out[r, c] = tri_ids[t]
+                obj_out[r, c] = obj_ids[t]
+                if want_extra:
+                    zcam[r, c] = zz
+                    bary_out[r, c, 0] = a0
+                    bary_out[r, c, 1] = a1
+                    bary_out[r, c, 2] = a2
+                # (6) uv and its exact Jacobian
+                if affine or not persp_t:
+                    uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
+                    uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
+                    if not want_duv:
+                        continue
+                    duv_out[r, c, 0, 0] = dux
+                    duv_out[r, c, 0, 1] = duy
+                    duv_out[r, c, 1, 0] = dvx
+                    duv_out[r, c, 1, 1] = dvy
+                else:
+                    uu = a0 * u0 + a1 * u1 + a2 * u2
+                    vv = a0 * v0 + a1 * v1 + a2 * v2
+                    uv_out[r, c, 0] = uu
+                    uv_out[r, c, 1] = vv
+                    if not want_duv:
+                        continue
+                    # 1 / D is the perspective-correct depth zz = sum alpha_i z_i (alpha_i =
+                    # (alpha'_i / z_i) / D and sum alpha'_i = 1): no division here
+                    duv_out[r, c, 0, 0] = projective_derivative(uu, dnux, ddx, zz)
+                    duv_out[r, c, 0, 1] = projective_derivative(uu, dnuy, ddy, zz)
+                    duv_out[r, c, 1, 0] = projective_derivative(vv, dnvx, ddx, zz)
+                    duv_out[r, c, 1, 1] = projective_derivative(vv, dnvy, ddy, zz)
+    # the pixels no triangle covered get the empty values, while the band is still in cache
+    # (writing them up front as well doubled the memory traffic of the covered ones)
+    for r in range(r_lo, r_hi):
+        for c in range(width):
+            covered = tri_out[r, c] >= 0
+            mask[r, c] = covered
+            if covered:
+                continue
+            obj_out[r, c] = -1
+            uv_out[r, c, 0] = 0.0
+            uv_out[r, c, 1] = 0.0
+            if want_duv:
+                for i in range(2):
+                    for j in range(2):
+                        duv_out[r, c, i, j] = 0.0
+            if want_extra:
+                zcam[r, c] = np.inf
+                for i in range(3):
+                    bary_out[r, c, i] = 0.0
+    counts[band, 0] = n_persp
+    counts[band, 1] = n_tests
+    counts[band, 2] = n_written
+
+
 @njit(cache=True, parallel=True)
 def raster_kernel(
     sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
-    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, counts,
+    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
 ):
     """Rasterize T triangles given in pixel coordinates into preallocated buffers.
 
@@ -66,142 +263,12 @@ def raster_kernel(
     counts : (bands, 3) int64 instrumentation per band: pixels interpolated perspective-correctly,
         depth tests made, pixels written
     Outputs (H, W, ...) : depth z' (inf where empty), camera z, triangle and object ids, uv,
-    d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics.
+    d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics,
+    the coverage mask; all may come uninitialised: the kernel writes every pixel.
     """
-    height, width = depth.shape
-    n_tri = sx.shape[0]
+    height = depth.shape[0]
     n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
     for band in prange(n_bands):
-        r_lo = band * BAND_ROWS
-        r_hi = min(height, r_lo + BAND_ROWS)
-        # counters kept in registers and written once per band (per-pixel writes to the shared
-        # array were measured to triple the kernel's time through false sharing)
-        n_persp = 0
-        n_tests = 0
-        n_written = 0
-        for t in range(n_tri):
-            x0, x1, x2 = sx[t, 0], sx[t, 1], sx[t, 2]
-            y0, y1, y2 = sy[t, 0], sy[t, 1], sy[t, 2]
-            # (1) bounding box of pixel centres, clipped to this band
-            ymin = min(y0, min(y1, y2))
-            ymax = max(y0, max(y1, y2))
-            r0 = max(r_lo, int(np.ceil(max(ymin - 0.5, -1.0))))
-            r1 = min(r_hi - 1, int(np.floor(min(ymax - 0.5, height + 1.0))))
-            if r0 > r1:
-                continue
-            xmin = min(x0, min(x1, x2))
-            xmax = max(x0, max(x1, x2))
-            c0 = max(0, int(np.ceil(max(xmin - 0.5, -1.0))))
-            c1 = min(width - 1, int(np.floor(min(xmax - 0.5, width + 1.0))))
-            if c0 > c1:
-                continue
-            area = (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0)
-            scale = max(1.0, max(max(abs(x0), abs(x1)), max(abs(x2), max(abs(y0), max(abs(y1), abs(y2))))))
-            if abs(area) <= 16.0 * _EPS * scale * scale:
-                continue  # degenerate: repeated or collinear vertices, or a numerical sliver
-            # edges opposite v0, v1, v2, directed so that the interior is positive
-            flip = area < 0.0
-            if flip:
-                area = -area
-                ea = (x2, y2, x1, y1, x0, y0, x2, y2, x1, y1, x0, y0)
-            else:
-                ea = (x1, y1, x2, y2, x2, y2, x0, y0, x0, y0, x1, y1)
-            tl0 = _is_top_left(ea[0], ea[1], ea[2], ea[3])
-            tl1 = _is_top_left(ea[4], ea[5], ea[6], ea[7])
-            tl2 = _is_top_left(ea[8], ea[9], ea[10], ea[11])
-            za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
-            persp_t = perspective and not (persp_auto and za == zb and zb == zc)
-            # d(alpha'_i)/dx and /dy are constant over the triangle
-            dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-            day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-            dax1 = (y2 - y0) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-            day1 = (x0 - x2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-            dax2 = -dax0 - dax1
-            day2 = -day0 - day1
-            u0, u1, u2 = uv[t, 0, 0], uv[t, 1, 0], uv[t, 2, 0]
-            v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
-            for r in range(r0, r1 + 1):
-                py = r + 0.5
-                # the row's span from the three edges' crossings, widened: the exact test decides
-                lo = xmin - 0.5
-                hi = xmax + 0.5
-                for k in range(3):
-                    ax, ay, bx, by = ea[4 * k], ea[4 * k + 1], ea[4 * k + 2], ea[4 * k + 3]
-                    slope = ay - by  # dE/dpx
-                    if slope != 0.0:
-                        cross = ax + (bx - ax) * (py - ay) / (by - ay)
-                        if slope > 0.0:
-                            lo = max(lo, cross)
-                        else:
-                            hi = min(hi, cross)
-                cs = max(c0, int(np.floor(max(lo, -2.0) - 0.5)) - 2)
-                ce = min(c1, int(np.ceil(min(hi, width + 2.0) - 0.5)) + 2)
-                for c in range(cs, ce + 1):
-                    px = c + 0.5
-                    # (2) coverage with the top-left rule
-                    e0 = _edge(ea[0], ea[1], ea[2], ea[3], px, py)
-                    if not _inside(e0, tl0):
-                        continue
-                    e1 = _edge(ea[4], ea[5], ea[6], ea[7], px, py)
-                    if not _inside(e1, tl1):
-                        continue
-                    e2 = _edge(ea[8], ea[9], ea[10], ea[11], px, py)
-                    if not _inside(e2, tl2):
-                        continue
-                    # (3) screen-space barycentrics alpha'
-                    a0s = e0 / area
-                    a1s = e1 / area
-                    a2s = 1.0 - a0s - a1s
-                    # (4) world-space barycentrics alpha (notes' formula) and depth
-                    if persp_t:
-                        a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
-                        n_persp += 1
-                    else:
-                        a0, a1 = a0s, a1s
-                    a2 = 1.0 - a0 - a1
-                    zz = a0 * za + a1 * zb + a2 * zc
-                    zd = depth_from_z(zz, near, far)
-                    # (5) z-buffer on z'
-                    if zd > far:
-                        continue
-                    if depth_test:
-                        n_tests += 1
-                        if not (zd < depth[r, c]):
-                            continue
-                    n_written += 1
-                    depth[r, c] = zd
-                    tri_out[r, c] = tri_ids[t]
-                    obj_out[r, c] = obj_ids[t]
-                    if want_extra:
-                        zcam[r, c] = zz
-                        bary_out[r, c, 0] = a0
-                        bary_out[r, c, 1] = a1
-                        bary_out[r, c, 2] = a2
-                    # (6) uv and its exact Jacobian
-                    if affine or not persp_t:
-                        uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
-                        uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
-                        if not want_duv:
-                            continue
-                        duv_out[r, c, 0, 0] = dax0 * u0 + dax1 * u1 + dax2 * u2
-                        duv_out[r, c, 0, 1] = day0 * u0 + day1 * u1 + day2 * u2
-                        duv_out[r, c, 1, 0] = dax0 * v0 + dax1 * v1 + dax2 * v2
-                        duv_out[r, c, 1, 1] = day0 * v0 + day1 * v1 + day2 * v2
-                    else:
-                        uu = a0 * u0 + a1 * u1 + a2 * u2
-                        vv = a0 * v0 + a1 * v1 + a2 * v2
-                        uv_out[r, c, 0] = uu
-                        uv_out[r, c, 1] = vv
-                        if not want_duv:
-                            continue
-                        # D = sum alpha'_i / z_i and its derivatives; N_u = sum alpha'_i u_i / z_i
-                        den = a0s / za + a1s / zb + a2s / zc
-                        ddx = dax0 / za + dax1 / zb + dax2 / zc
-                        ddy = day0 / za + day1 / zb + day2 / zc
-                        duv_out[r, c, 0, 0] = projective_derivative(uu, dax0 * u0 / za + dax1 * u1 / zb + dax2 * u2 / zc, ddx, den)
-                        duv_out[r, c, 0, 1] = projective_derivative(uu, day0 * u0 / za + day1 * u1 / zb + day2 * u2 / zc, ddy, den)
-                        duv_out[r, c, 1, 0] = projective_derivative(vv, dax0 * v0 / za + dax1 * v1 / zb + dax2 * v2 / zc, ddx, den)
-                        duv_out[r, c, 1, 1] = projective_derivative(vv, day0 * v0 / za + day1 * v1 / zb + day2 * v2 / zc, ddy, den)
-        counts[band, 0] = n_persp
-        counts[band, 1] = n_tests
-        counts[band, 2] = n_written
+        # the band's body is a serial function (as `aliasing.jit` describes): a parfor body this
+        # large was compiled into a loop measured 1.5-2x slower per pixel
+        _raster_band(band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra, persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts)
