@@ -197,3 +197,31 @@ def test_ewa_weights_are_what_ewa_sample_averages(rng, jac):
     want = sum((e["weight"][:, None] * pyr.level(e["level"])[e["t"] % pyr.size(e["level"])[1], e["s"] % pyr.size(e["level"])[0]]).sum(axis=0)
                for e in entries)
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ["rip", "aniso", "ewa", "sat"])
+@pytest.mark.parametrize("channels,wrap", [(1, "mirror"), (3, "clamp"), (3, "border"), (4, "repeat")])
+def test_fused_render_pass_equals_the_public_filter(rng, name, channels, wrap):
+    """The renderer's fused pass of each footprint filter (uv and Jacobian read in place from the
+    fragments, colours written straight into the image) gives the colours and diagnostics of
+    ``sample`` on the gathered uv and Jacobians, exactly: ``sample`` runs the same compiled kernel
+    on a 1 x N image with the Jacobian scale 1, and scaling the uv Jacobian by the texture size
+    is the same multiplication in both (``texel_jacobian``). 4-channel textures take the gather
+    path. The default options and a biased, clamped LOD both."""
+    from aliasing.render import shade
+
+    cam = Camera(width=96, height=80, fov_y=60.0, near=0.01, far=100.0)
+    mesh = checker_plane(cam, size=10.0, repeats=4.0, distance=3.0, obliquity=70.0, rotation=20.0)
+    frags = rasterize([mesh], cam)
+    tex = Texture(rng.random((64, 48, channels)), wrap=wrap, **({"border": (0.2, 0.4, 0.6)} if wrap == "border" else {}))
+    for opts in (FilterOptions(), FilterOptions(lod_bias=0.3, min_lod=0.2, max_aniso=4)):
+        d_fused = {}
+        img = shade(frags, [tex], name, opts, (0.1, 0.2, 0.3), diagnostics=d_fused)
+        d_ref = {}
+        want = get_filter(name)(tex, frags.uv[frags.mask], frags.texel_jacobian(tex.width, tex.height), options=opts, diagnostics=d_ref)
+        want = np.repeat(want, 3, axis=1) if channels == 1 else want[:, :3]
+        np.testing.assert_array_equal(img[frags.mask], want)
+        np.testing.assert_array_equal(img[~frags.mask], np.broadcast_to([0.1, 0.2, 0.3], img[~frags.mask].shape))
+        assert d_fused.keys() == d_ref.keys()
+        for key in d_ref:
+            np.testing.assert_array_equal(d_fused[key], d_ref[key])

@@ -27,39 +27,52 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.footprint import FootprintShape, UNIT_SQUARE
+from aliasing.footprint import FootprintShape, UNIT_SQUARE, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, probe_offset, probe_setup
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample", "probe_setup", "probe_offset", "DESCRIPTOR"]
+__all__ = ["sample", "shade_pixels", "probe_setup", "probe_offset", "DESCRIPTOR"]
 
 
 @njit(cache=True, parallel=True)
-def _aniso_lods(jac, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
-    for k in prange(jac.shape[0]):
-        n, pmax, pmin, _, _ = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
+def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
+    """lambda, probe count and anisotropy for flat pixel indices straight from the (H, W, 2, 2)
+    Jacobian buffer, scaled by (jw, jh) to texels per pixel on the fly."""
+    flat = duv.reshape(-1, 2, 2)
+    for k in prange(idx.shape[0]):
+        p = idx[k]
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        n, pmax, pmin, _, _ = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         lam_out[k] = min(lambda_of(pmax / n, bias, min_lod, max_lod), q)
         n_out[k] = n
         ratio_out[k] = pmax / pmin if pmin > 0.0 else (math.inf if pmax > 0.0 else 1.0)
 
 
 @njit(cache=True)
-def _aniso_rows(k0, k1, buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
-    nc = out.shape[1]
+def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
+    width = image.shape[1]
+    flat = duv.reshape(-1, 2, 2)
     first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
     probe = np.zeros(4)
     for k in range(k0, k1):
+        p_ = idx[k]
+        r = p_ // width
+        c = p_ - r * width
+        px = image[r, c]
         for ch in range(nc):
-            out[k, ch] = 0.0
-        n, _, _, ax, ay = probe_setup(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], rule, max_aniso)
+            px[ch] = 0.0
+        j00, j01, j10, j11 = texel_jacobian(flat[p_, 0, 0], flat[p_, 0, 1], flat[p_, 1, 0], flat[p_, 1, 1], jw, jh)
+        n, _, _, ax, ay = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         d1, d2, f = linear_levels(lam[k], q)
+        u0 = uv_image[r, c, 0]
+        v0 = uv_image[r, c, 1]
         for p in range(n):
             t = probe_offset(p, n)
-            u = uv[k, 0] + t * ax / w0
-            v = uv[k, 1] + t * ay / h0
+            u = u0 + t * ax / w0
+            v = v0 + t * ay / h0
             for ch in range(nc):
                 probe[ch] = 0.0
             bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, probe, 1.0 - f)
@@ -70,17 +83,38 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, q, w0, h0, uv, jac, rule, max
                     first[ch] = probe[ch]
             # mean accumulated relative to the first probe: exact for a constant texture
             for ch in range(nc):
-                out[k, ch] += (probe[ch] - first[ch]) / n
+                px[ch] += (probe[ch] - first[ch]) / n
         for ch in range(nc):
-            out[k, ch] += first[ch]
+            px[ch] += first[ch]
+        for ch in range(nc, px.shape[0]):
+            px[ch] = px[0]  # grey textures fill every channel
 
 
 @njit(cache=True, parallel=True)
-def _aniso_kernel(buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode, border, out):
-    n = uv.shape[0]
+def _aniso_kernel(buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
+    n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _aniso_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, q, w0, h0, uv, jac, rule, max_aniso, lam, mode,
-                    border, out)
+        _aniso_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule,
+                    max_aniso, lam, mode, border, image)
+
+
+def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
+    """The one body of `sample` and `shade_pixels`: levels and probe counts from the Jacobian
+    buffer, then the probes' mean written into ``image`` at the flat pixel indices ``idx``."""
+    pyr = texture.mip(options.linear_light)
+    q = pyr.n_levels - 1
+    rule = LOD_RULE_CODES[options.lod_rule]
+    n = len(idx)
+    lam = np.empty(n)
+    probes = np.empty(n, dtype=np.int64)
+    ratio = np.empty(n)
+    _aniso_lods(duv, idx, jw, jh, rule, options.max_aniso, options.lod_bias, options.min_lod, options.max_lod, float(q), lam, probes, ratio)
+    top = 0 if not n else top_level(lam.max(), q)
+    buf, off, widths, heights = pyr.packed(top)  # only the levels this frame touches
+    _aniso_kernel(buf, off, widths, heights, texture.channels, min(q, top), float(texture.width), float(texture.height), uv_image, duv, idx,
+                  jw, jh, rule, options.max_aniso, lam, texture.wrap_code, texture.border_linear, image)
+    if diagnostics is not None:
+        diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * 4 * levels_read(lam, q))
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -91,21 +125,22 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     """
     options = options or FilterOptions()
     uv, jac = check_inputs(texture, uv, jacobian)
-    pyr = texture.mip(options.linear_light)
-    q = pyr.n_levels - 1
-    rule = LOD_RULE_CODES[options.lod_rule]
-    lam = np.empty(len(uv))
-    probes = np.empty(len(uv), dtype=np.int64)
-    ratio = np.empty(len(uv))
-    _aniso_lods(jac, rule, options.max_aniso, options.lod_bias, options.min_lod, options.max_lod, float(q), lam, probes, ratio)
-    top = 0 if not len(lam) else top_level(lam.max(), q)
-    buf, off, widths, heights = pyr.packed(top)  # only the levels this frame touches
-    out = np.empty((len(uv), texture.channels))
-    _aniso_kernel(buf, off, widths, heights, min(q, top), float(texture.width), float(texture.height), uv, jac,
-                  rule, options.max_aniso, lam, texture.wrap_code, texture.border_linear, out)
-    if diagnostics is not None:
-        diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * 4 * levels_read(lam, q))
-    return out
+    n = len(uv)
+    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): the public
+    # lookup equals the fused one by construction
+    out = np.empty((1, n, texture.channels))
+    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
+    return out[0]
+
+
+def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
+    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx``, uv and the
+    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
+    does not apply (more texture channels than the image, quad derivatives)."""
+    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
+        return False
+    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
+    return True
 
 
 def view(texture, uv, jacobian, options) -> FootprintShape:
@@ -128,6 +163,6 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 
 DESCRIPTOR = FilterDescriptor(
     "aniso", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=8.0, diagnostics=("lod", "anisotropy", "probes", "texels"),
-    compile_cost=7.5, citation="EXT_texture_filter_anisotropic; Vulkan 1.3, section 16.5.6",
+    shade=shade_pixels, compile_cost=7.5, citation="EXT_texture_filter_anisotropic; Vulkan 1.3, section 16.5.6",
     summary="GPU-style: N = min(ceil(Pmax/Pmin), max_aniso) trilinear probes along the major axis",
     maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")), view=view)

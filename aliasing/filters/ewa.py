@@ -35,10 +35,10 @@ from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
-from aliasing.footprint import FootprintShape
+from aliasing.footprint import FootprintShape, texel_jacobian
 from aliasing.texture.wrap import wrap_index
 
-__all__ = ["sample", "weights", "ALPHA", "DESCRIPTOR"]
+__all__ = ["sample", "shade_pixels", "weights", "ALPHA", "DESCRIPTOR"]
 
 ALPHA = 2.0
 MAX_EXTENT = 2048.0
@@ -145,45 +145,93 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
 
 
 @njit(cache=True)
-def _ewa_rows(k0, k1, buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out,
-              ratio_out, texels_out):
-    nc = out.shape[1]
+def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
+              border, image, lam_out, ratio_out, texels_out):
+    width = image.shape[1]
+    flat = duv.reshape(-1, 2, 2)
     q = widths.shape[0] - 1
     tmp = np.zeros(4)  # scratch, once per range
     ref = np.zeros(4)
     for k in range(k0, k1):
+        p = idx[k]
+        r = p // width
+        c = p - r * width
+        px = image[r, c]
+        u = uv_image[r, c, 0]
+        v = uv_image[r, c, 1]
         for ch in range(nc):
-            out[k, ch] = 0.0
-        d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1], w0, h0, max_aniso)
+            px[ch] = 0.0
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)
         ratio_out[k] = ratio
         if l1 == 0.0:
             lam_out[k] = 0.0
-            bilinear_in_level(buf, off, widths, heights, nc, 0, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
+            bilinear_in_level(buf, off, widths, heights, nc, 0, u, v, mode, border, px, 1.0)
             texels_out[k] = 4
-            continue
-        lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
-        lam_out[k] = lam
-        if lam >= n_levels - 1 and q == n_levels - 1:
-            # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
-            bilinear_in_level(buf, off, widths, heights, nc, q, uv[k, 0], uv[k, 1], mode, border, out[k], 1.0)
-            texels_out[k] = 1
-            continue
-        il = np.int64(math.floor(lam))
-        f = lam - il
-        i0 = min(il, q)
-        i1 = min(il + 1, q)
-        texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], 1.0 - f, tmp, ref)
-        if f > 0.0:
-            texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, uv[k, 0], uv[k, 1], d0s, d0t, d1s, d1t, mode, border, out[k], f, tmp, ref)
+        else:
+            lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
+            lam_out[k] = lam
+            if lam >= n_levels - 1 and q == n_levels - 1:
+                # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
+                bilinear_in_level(buf, off, widths, heights, nc, q, u, v, mode, border, px, 1.0)
+                texels_out[k] = 1
+            else:
+                il = np.int64(math.floor(lam))
+                f = lam - il
+                i0 = min(il, q)
+                i1 = min(il + 1, q)
+                texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, u, v, d0s, d0t, d1s, d1t, mode, border, px, 1.0 - f, tmp, ref)
+                if f > 0.0:
+                    texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, u, v, d0s, d0t, d1s, d1t, mode, border, px, f, tmp, ref)
+        for ch in range(nc, px.shape[0]):
+            px[ch] = px[0]  # grey textures fill every channel
 
 
 @njit(cache=True, parallel=True)
-def _ewa_kernel(buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border, out, lam_out,
-                ratio_out, texels_out):
-    n = uv.shape[0]
+def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border,
+                image, lam_out, ratio_out, texels_out):
+    n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, n_levels, uv, jac, w0, h0, max_aniso, bias, min_lod,
-                  max_lod, mode, border, out, lam_out, ratio_out, texels_out)
+        _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso,
+                  bias, min_lod, max_lod, mode, border, image, lam_out, ratio_out, texels_out)
+
+
+@njit(cache=True, parallel=True)
+def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, out):
+    """Per pixel the minor axis length in (s, t) units, at least major / max_aniso: what sets the
+    coarsest level a frame can ask for."""
+    flat = duv.reshape(-1, 2, 2)
+    for k in prange(idx.shape[0]):
+        p = idx[k]
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        l0 = math.hypot(j00 / w0, j10 / h0)
+        l1 = math.hypot(j01 / w0, j11 / h0)
+        out[k] = max(min(l0, l1), max(l0, l1) / max_aniso)
+
+
+def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
+    """The one body of `sample` and `shade_pixels`: EWA from the uv and Jacobian buffers in place,
+    written into ``image`` at the flat pixel indices ``idx``."""
+    pyr = texture.mip(options.linear_light)
+    L = pyr.n_levels
+    n = len(idx)
+    w0, h0 = float(texture.width), float(texture.height)
+    # the coarsest level any pixel can ask for: from the largest (clamped) minor axis
+    minor = np.empty(n)
+    _minor_axes(duv, idx, jw, jh, w0, h0, float(options.max_aniso), minor)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lam_max = (L - 1) + np.log2(minor.max()) + options.lod_bias if n and minor.max() > 0 else 0.0
+    # the same clamps as `ewa_lambda`, in [0, L - 1] whatever the options (inf, -inf, -1e9 ...)
+    lam_top = float(np.clip(np.nan_to_num(min(max(lam_max, options.min_lod), options.max_lod), nan=0.0), 0.0, L - 1))
+    top = int(min(L - 1, math.floor(lam_top) + 1))
+    buf, off, widths, heights = pyr.packed(top)
+    lam = np.empty(n)
+    ratio = np.empty(n)
+    texels = np.empty(n, dtype=np.int64)
+    _ewa_kernel(buf, off, widths, heights, texture.channels, L, uv_image, duv, idx, jw, jh, w0, h0, options.max_aniso, options.lod_bias,
+                options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, image, lam, ratio, texels)
+    if diagnostics is not None:
+        diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -196,29 +244,22 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     if texture.channels > 4:
         raise ValueError("ewa supports at most 4 channels")
     uv, jac = check_inputs(texture, uv, jacobian)
-    pyr = texture.mip(options.linear_light)
-    L = pyr.n_levels
-    # the coarsest level any pixel can ask for: from the largest (clamped) minor axis
-    minor = np.minimum(np.hypot(jac[:, 0, 0] / texture.width, jac[:, 1, 0] / texture.height),
-                       np.hypot(jac[:, 0, 1] / texture.width, jac[:, 1, 1] / texture.height))
-    major = np.maximum(np.hypot(jac[:, 0, 0] / texture.width, jac[:, 1, 0] / texture.height),
-                       np.hypot(jac[:, 0, 1] / texture.width, jac[:, 1, 1] / texture.height))
-    minor = np.maximum(minor, major / options.max_aniso)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam_max = (L - 1) + np.log2(minor.max()) + options.lod_bias if len(minor) and minor.max() > 0 else 0.0
-    # the same clamps as `ewa_lambda`, in [0, L - 1] whatever the options (inf, -inf, -1e9 ...)
-    lam_top = float(np.clip(np.nan_to_num(min(max(lam_max, options.min_lod), options.max_lod), nan=0.0), 0.0, L - 1))
-    top = int(min(L - 1, math.floor(lam_top) + 1))
-    buf, off, widths, heights = pyr.packed(top)
-    out = np.empty((len(uv), texture.channels))
-    lam = np.empty(len(uv))
-    ratio = np.empty(len(uv))
-    texels = np.empty(len(uv), dtype=np.int64)
-    _ewa_kernel(buf, off, widths, heights, L, uv, jac, float(texture.width), float(texture.height), options.max_aniso,
-                options.lod_bias, options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, out, lam, ratio, texels)
-    if diagnostics is not None:
-        diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)
-    return out
+    n = len(uv)
+    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): the public
+    # lookup equals the fused one by construction
+    out = np.empty((1, n, texture.channels))
+    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
+    return out[0]
+
+
+def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
+    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx``, uv and the
+    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
+    does not apply (more texture channels than the image, quad derivatives)."""
+    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
+        return False
+    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
+    return True
 
 
 def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
@@ -296,5 +337,5 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 
 DESCRIPTOR = FilterDescriptor(
     "ewa", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=20.0, diagnostics=("lod", "anisotropy", "texels"),
-    compile_cost=11.0, citation="Heckbert 1989, section 3.5.8; pbrt-v4 MIPMap::EWA",
+    shade=shade_pixels, compile_cost=11.0, citation="Heckbert 1989, section 3.5.8; pbrt-v4 MIPMap::EWA",
     summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4", view=view)

@@ -31,20 +31,25 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents
+from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample", "rip_lods", "DESCRIPTOR"]
+__all__ = ["sample", "shade_pixels", "rip_lods", "DESCRIPTOR"]
 
 
 @njit(cache=True, parallel=True)
-def _rip_lods(jac, bias, min_lod, max_lod, qu, qv, out):
-    for k in prange(jac.shape[0]):
-        ru, rv = box_extents(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1])
+def _rip_lods(duv, idx, jw, jh, bias, min_lod, max_lod, qu, qv, out):
+    """(lambda_u, lambda_v) for flat pixel indices straight from the (H, W, 2, 2) Jacobian buffer,
+    scaled by (jw, jh) to texels per pixel on the fly."""
+    flat = duv.reshape(-1, 2, 2)
+    for k in prange(idx.shape[0]):
+        p = idx[k]
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        ru, rv = box_extents(j00, j01, j10, j11)
         out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
         out[k, 1] = min(lambda_of(rv, bias, min_lod, max_lod), qv)
 
@@ -52,17 +57,24 @@ def _rip_lods(jac, bias, min_lod, max_lod, qu, qv, out):
 def rip_lods(texture, jacobian, options) -> np.ndarray:
     """(lambda_u, lambda_v) per pixel (N, 2), clamped to each axis' coarsest level."""
     pyr = texture.rip(options.linear_light)
-    out = np.empty((len(jacobian), 2))
-    _rip_lods(jacobian, options.lod_bias, options.min_lod, options.max_lod, float(pyr.n_levels_u - 1), float(pyr.n_levels_v - 1), out)
+    n = len(jacobian)
+    out = np.empty((n, 2))
+    _rip_lods(np.ascontiguousarray(jacobian, dtype=np.float64).reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0,
+              options.lod_bias, options.min_lod, options.max_lod, float(pyr.n_levels_u - 1), float(pyr.n_levels_v - 1), out)
     return out
 
 
 @njit(cache=True)
-def _rip_rows(k0, k1, buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
-    nc = out.shape[1]
+def _rip_rows(k0, k1, buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image):
+    width = image.shape[1]
     for k in range(k0, k1):
+        r = idx[k] // width
+        c = idx[k] - r * width
+        px = image[r, c]
+        u = uv_image[r, c, 0]
+        v = uv_image[r, c, 1]
         for ch in range(nc):
-            out[k, ch] = 0.0
+            px[ch] = 0.0
         i0, i1, fu = linear_levels(lam[k, 0], qu)
         j0, j1, fv = linear_levels(lam[k, 1], qv)
         for a in range(2):
@@ -75,14 +87,32 @@ def _rip_rows(k0, k1, buf, off, widths, heights, nj, qu, qv, uv, lam, mode, bord
                 if wj == 0.0:
                     continue
                 j = j0 if b == 0 else j1
-                bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, uv[k, 0], uv[k, 1], mode, border, out[k], wi * wj)
+                bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, u, v, mode, border, px, wi * wj)
+        for ch in range(nc, px.shape[0]):
+            px[ch] = px[0]  # grey textures fill every channel
 
 
 @njit(cache=True, parallel=True)
-def _rip_kernel(buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out):
-    n = uv.shape[0]
+def _rip_kernel(buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image):
+    n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _rip_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nj, qu, qv, uv, lam, mode, border, out)
+        _rip_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image)
+
+
+def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
+    """The one body of `sample` and `shade_pixels`: levels from the Jacobian buffer, then lookups
+    written into ``image`` at the flat pixel indices ``idx``."""
+    pyr = texture.rip(options.linear_light)
+    qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1
+    lam = np.empty((len(idx), 2))
+    _rip_lods(duv, idx, jw, jh, options.lod_bias, options.min_lod, options.max_lod, float(qu), float(qv), lam)
+    top_i = 0 if not len(lam) else top_level(lam[:, 0].max(), qu)
+    top_j = 0 if not len(lam) else top_level(lam[:, 1].max(), qv)
+    buf, off, widths, heights = pyr.packed(top_i, top_j)
+    _rip_kernel(buf, off, widths, heights, texture.channels, top_j + 1, min(qu, top_i), min(qv, top_j), uv_image, idx, lam,
+                texture.wrap_code, texture.border_linear, image)
+    if diagnostics is not None:
+        diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * levels_read(lam[:, 0], qu) * levels_read(lam[:, 1], qv))
 
 
 def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarray:
@@ -92,17 +122,22 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     """
     options = options or FilterOptions()
     uv, jac = check_inputs(texture, uv, jacobian)
-    pyr = texture.rip(options.linear_light)
-    lam = rip_lods(texture, jac, options)
-    qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1
-    top_i = 0 if not len(lam) else top_level(lam[:, 0].max(), qu)
-    top_j = 0 if not len(lam) else top_level(lam[:, 1].max(), qv)
-    buf, off, widths, heights = pyr.packed(top_i, top_j)
-    out = np.empty((len(uv), texture.channels))
-    _rip_kernel(buf, off, widths, heights, top_j + 1, min(qu, top_i), min(qv, top_j), uv, lam, texture.wrap_code, texture.border_linear, out)
-    if diagnostics is not None:
-        diagnostics.update(lod_u=lam[:, 0], lod_v=lam[:, 1], texels=4 * levels_read(lam[:, 0], qu) * levels_read(lam[:, 1], qv))
-    return out
+    n = len(uv)
+    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): the public
+    # lookup equals the fused one by construction
+    out = np.empty((1, n, texture.channels))
+    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
+    return out[0]
+
+
+def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
+    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx``, uv and the
+    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
+    does not apply (more texture channels than the image, quad derivatives)."""
+    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
+        return False
+    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
+    return True
 
 
 def view(texture, uv, jacobian, options) -> FootprintShape:
@@ -118,6 +153,6 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 
 DESCRIPTOR = FilterDescriptor(
     "rip", sample, reads=frozenset({"footprint", "rip"}), storage="4", cost=4.0, diagnostics=("lod_u", "lod_v", "texels"),
-    compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
+    shade=shade_pixels, compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
     summary="RIP map: per-axis levels from the footprint's bounding box, four levels blended",
     maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")), view=view)

@@ -29,13 +29,13 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import check_inputs
-from aliasing.footprint import box_extents
+from aliasing.footprint import box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 
-__all__ = ["sample", "table_for", "DESCRIPTOR"]
+__all__ = ["sample", "shade_pixels", "table_for", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
@@ -127,14 +127,22 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
 
 
 @njit(cache=True)
-def _sat_rows(k0, k1, t, offset, w0, h0, uv, jac, mode, border, out, texels):
-    nc = out.shape[1]
+def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
+    """Pixels idx[k0:k1] of ``image`` (H, W, C'), uv and the uv Jacobian read in place from the
+    (H, W, 2) and (H, W, 2, 2) buffers, the Jacobian scaled by (jw, jh) to texels per pixel."""
+    width = image.shape[1]
+    flat = duv.reshape(-1, 2, 2)
     periodic = mode != CLAMP and mode != BORDER
     for k in range(k0, k1):
+        p = idx[k]
+        r = p // width
+        c = p - r * width
+        px = image[r, c]
+        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         # the rectangle in the table's texel units (the base level's, scaled to the period)
-        cx = uv[k, 0] * w0
-        cy = uv[k, 1] * h0
-        bu, bv = box_extents(jac[k, 0, 0], jac[k, 0, 1], jac[k, 1, 0], jac[k, 1, 1])
+        cx = uv_image[r, c, 0] * w0
+        cy = uv_image[r, c, 1] * h0
+        bu, bv = box_extents(j00, j01, j10, j11)
         eu = max(0.5 * bu, 0.5)
         ev = max(0.5 * bv, 0.5)
         x0, x1, y0, y1 = cx - eu, cx + eu, cy - ev, cy + ev
@@ -145,14 +153,25 @@ def _sat_rows(k0, k1, t, offset, w0, h0, uv, jac, mode, border, out, texels):
                 s = _box_periodic(t, x0, x1, y0, y1, ch)
             else:
                 s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
-            out[k, ch] = offset[ch] + s / area
+            px[ch] = offset[ch] + s / area
+        for ch in range(nc, px.shape[0]):
+            px[ch] = px[0]  # grey textures fill every channel
 
 
 @njit(cache=True, parallel=True)
-def _sat_kernel(t, offset, w0, h0, uv, jac, mode, border, out, texels):
-    n = uv.shape[0]
+def _sat_kernel(t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
+    n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, w0, h0, uv, jac, mode, border, out, texels)
+        _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels)
+
+
+def _shade(texture, uv_image, duv, idx, jw, jh, image, diagnostics):
+    sat = table_for(texture)
+    texels = np.empty(len(idx), dtype=np.int64)
+    _sat_kernel(sat.table, sat.offset, texture.channels, uv_image, duv, idx, jw, jh, float(texture.width), float(texture.height),
+                texture.wrap_code, texture.border_linear - sat.offset, image, texels)
+    if diagnostics is not None:
+        diagnostics.update(texels=texels)
 
 
 def table_for(texture) -> SummedAreaTable:
@@ -167,16 +186,24 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     ``options`` are accepted and unused (the box has no level of detail).
     """
     uv, jac = check_inputs(texture, uv, jacobian)
-    sat = table_for(texture)
-    out = np.empty((len(uv), texture.channels))
-    texels = np.empty(len(uv), dtype=np.int64)
-    _sat_kernel(sat.table, sat.offset, float(texture.width), float(texture.height), uv, jac,
-                texture.wrap_code, texture.border_linear - sat.offset, out, texels)
-    if diagnostics is not None:
-        diagnostics.update(texels=texels)
-    return out
+    n = len(uv)
+    # the renderer's fused kernel on a 1 x N "image" (J already in texels: scale 1): one compiled
+    # kernel serves both paths, and the public lookup equals the fused one by construction
+    out = np.empty((1, n, texture.channels))
+    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, diagnostics)
+    return out[0]
+
+
+def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
+    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx`` with uv and the
+    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
+    does not apply (more texture channels than the image, quad derivatives)."""
+    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
+        return False
+    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, diagnostics)
+    return True
 
 
 DESCRIPTOR = FilterDescriptor(
     "sat", sample, reads=frozenset({"footprint", "sat"}), storage="~2 (float64 table)", cost=3.0, diagnostics=("texels",),
-    compile_cost=9.0, citation="Crow 1984", summary="Crow's summed-area table: exact box average over the footprint's bounding rectangle")
+    shade=shade_pixels, compile_cost=9.0, citation="Crow 1984", summary="Crow's summed-area table: exact box average over the footprint's bounding rectangle")
