@@ -47,6 +47,33 @@ def frames(size: int, repeats: int):
         print(f"  {'':10s} stages: raster {r['raster'] * 1e3:.1f} ms, shade {r['shade'] * 1e3:.1f} ms")
 
 
+def raster_stages(size: int, repeats: int):
+    """The rasterizer alone on the example plane, per stage (best of ``repeats`` each), with the
+    Jacobian (footprint filters) and without (point, bilinear), on 1 thread and on all of them."""
+    import numba
+
+    from aliasing.raster import rasterize
+
+    data = tomllib.loads((ROOT / "studies" / "oblique_plane.toml").read_text())
+    data["camera"]["resolution"] = [size, size]
+    scene = parse_scene(data, base=ROOT / "studies")
+    meshes = [o.mesh for o in scene.objects]
+    full = numba.get_num_threads()
+    print(f"rasterizer {size}x{size}, example oblique plane (coverage, perspective-correct uv, exact Jacobian), best of {repeats} per stage")
+    for threads in sorted({1, full}):
+        numba.set_num_threads(threads)
+        for jac in (True, False):
+            best = {}
+            for _ in range(repeats):
+                t = {}
+                rasterize(meshes, scene.camera, jacobian=jac, extras=False, timings=t)
+                best = {k: min(v, best.get(k, v)) for k, v in t.items()}
+            total = best_of(lambda: rasterize(meshes, scene.camera, jacobian=jac, extras=False), repeats)
+            split = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in best.items())
+            print(f"  {threads} thread(s), {'with' if jac else 'without'} Jacobian: {total * 1e3:6.2f} ms ({split})")
+    numba.set_num_threads(full)
+
+
 def lookups(n: int, size: int, repeats: int):
     rng = np.random.default_rng(0)
     tex = checkerboard(size, 16)
@@ -72,6 +99,7 @@ def main():
     args = ap.parse_args()
     print(f"cores: {os.cpu_count()}")
     frames(args.size, args.repeats)
+    raster_stages(args.size, args.repeats)
     lookups(1 << 20, 1024, args.repeats)
 
 

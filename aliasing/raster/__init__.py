@@ -8,6 +8,8 @@ interpolates (u, v) perspective-correctly with the notes' formula, together with
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from aliasing.camera import Camera, check_frame_memory
@@ -27,7 +29,8 @@ GUARD_BAND_PX = float(2**24)
 
 
 def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jacobian: bool = True, extras: bool = True,
-              perspective_auto: bool = True, depth_test: bool = True, counters: dict | None = None) -> Fragments:
+              perspective_auto: bool = True, depth_test: bool = True, counters: dict | None = None,
+              timings: dict | None = None) -> Fragments:
     """Rasterize one mesh or a sequence of meshes (object ids 0, 1, ...) seen by ``camera``.
 
     Parameters
@@ -50,12 +53,17 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     counters : dict, optional
         Receives the stage counters: ``triangles``, ``clipped_triangles``, ``perspective_pixels``,
         ``depth_tests``, ``pixels_written``, ``jacobians``.
+    timings : dict, optional
+        Receives the stage times in seconds: ``setup`` (camera space, clipping, projection),
+        ``allocate`` (the output buffers, uninitialised), ``kernel`` (filling, covering,
+        interpolating, the coverage mask: the first touch of the buffers' memory is paid here).
     """
     if interpolation not in INTERPOLATIONS:
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
     if isinstance(meshes, Mesh):
         meshes = [meshes]
     check_frame_memory(camera.width, camera.height)
+    t0 = time.perf_counter()
     planes = camera.clip_planes(GUARD_BAND_PX)
     all_pos, all_uv, all_tri, all_obj = [], [], [], []
     n_in = 0
@@ -70,6 +78,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         all_tri.append(src.astype(np.int32))
         all_obj.append(np.full(len(src), obj, dtype=np.int32))
     h, w = camera.height, camera.width
+    t1 = time.perf_counter()
     # uninitialised: the kernel fills each band's rows (empty pixel values) before covering them,
     # in parallel; numpy's single-threaded fills and first touch of these ~64 MB (1024^2) took
     # longer than the covering itself
@@ -82,11 +91,13 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     bary_out = np.empty((h, w, 3) if extras else (1, 1, 3))
     mask = np.empty((h, w), dtype=np.bool_)
     counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
+    t2 = time.perf_counter()
     if not all_pos:  # no mesh: the kernel still fills the empty frame
         all_pos, all_uv, all_tri, all_obj = [np.zeros((0, 3, 3))], [np.zeros((0, 3, 2))], [np.zeros(0, np.int32)], [np.zeros(0, np.int32)]
     cam = np.ascontiguousarray(np.concatenate(all_pos))
     uv = np.ascontiguousarray(np.concatenate(all_uv))
     screen = camera.project(cam) if len(cam) else np.zeros((0, 3, 2))  # (T, 3, 2)
+    t3 = time.perf_counter()
     raster_kernel(
         np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]),
         np.ascontiguousarray(cam[..., 2]), uv,
@@ -94,6 +105,9 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
         jacobian, extras, perspective_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
     )
+    t4 = time.perf_counter()
+    if timings is not None:
+        timings.update(setup=(t1 - t0) + (t3 - t2), allocate=t2 - t1, kernel=t4 - t3)
     if counters is not None:
         tot = counts.sum(axis=0)
         counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
