@@ -12,17 +12,24 @@ from numba import njit
 from aliasing.errors import FilterError
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["check_inputs", "texel", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
+__all__ = ["check_inputs", "texel", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
 
 
 
 
-def check_inputs(texture, uv, jacobian):
-    """Validate and convert the arguments of a filter's ``sample``: uv (N, 2), J (N, 2, 2)."""
+def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
+    """Validate and convert the arguments of a filter's ``sample``: uv (N, 2), J (N, 2, 2).
+
+    ``footprint=False`` (filters that ignore the Jacobian): a missing one stays None instead of
+    an (N, 2, 2) array of zeros (32 MB and a finiteness scan per million lookups)."""
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise FilterError(f"uv must have shape (N, 2), got {uv.shape}")
     if jacobian is None:
+        if not footprint:
+            if not np.isfinite(uv).all():
+                raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
+            return np.ascontiguousarray(uv), None
         jacobian = np.zeros((len(uv), 2, 2))
     jacobian = np.asarray(jacobian, dtype=np.float64)
     if jacobian.shape != (len(uv), 2, 2):
@@ -43,11 +50,16 @@ def texel(tex, ii, jj, ch, border):
 
 
 @njit(cache=True, inline="always")
+def point_setup(u, v, w, h, mode):
+    """Wrapped texel indices (i, j) of the point sample at (u, v) in a w x h level:
+    `aliasing.filters.point`'s rule (GL NEAREST)."""
+    return wrap_index(np.int64(math.floor(u * w)), w, mode), wrap_index(np.int64(math.floor(v * h)), h, mode)
+
+
+@njit(cache=True, inline="always")
 def point_lookup(tex, u, v, mode, border, out):
     """Point sample at (u, v) into ``out`` (C,): `aliasing.filters.point`'s rule (GL NEAREST)."""
-    h, w = tex.shape[0], tex.shape[1]
-    i = wrap_index(np.int64(math.floor(u * w)), w, mode)
-    j = wrap_index(np.int64(math.floor(v * h)), h, mode)
+    i, j = point_setup(u, v, tex.shape[1], tex.shape[0], mode)
     for ch in range(tex.shape[2]):
         out[ch] = texel(tex, i, j, ch, border)
 

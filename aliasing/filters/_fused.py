@@ -1,18 +1,19 @@
-"""The compiled loops of the footprint-free filters (point, bilinear), one pair serving both.
+"""The compiled loop of the footprint-free filters (point, bilinear), one serving both paths.
 
-``points`` fills colours (N, C) for uv (N, 2): the public ``sample``. ``pixels`` shades the flat
-pixel indices of an (H, W, 3) image straight from the (H, W, 2) uv buffer, with no intermediate
-(N, C) arrays (a 1024^2 frame spent 20 ms allocating and copying them): the renderer's fused pass.
-The filter is chosen by an integer switch rather than by passing the lookup function (measured 2x
-slower) or closing over it (numba then recompiled the loops in every process, 1.4-3 s a command).
-"""
+``pixels`` shades the flat pixel indices of an (H, W, 3) image straight from the (H, W, 2) uv
+buffer, with no intermediate (N, C) arrays (a 1024^2 frame spent 20 ms allocating and copying
+them): the renderer's fused pass. The public ``sample`` runs it on a 1 x N "image" of its uv, so
+the two agree by construction. The filter is chosen by an integer switch rather than by passing
+the lookup function (measured 2x slower) or closing over it (numba then recompiled the loops in
+every process, 1.4-3 s a command)."""
 
 from __future__ import annotations
 
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_lookup, check_inputs, point_lookup
+from aliasing.filters._common import bilinear_combine, bilinear_setup, check_inputs, point_setup, texel
+from aliasing.jit import CHUNK, n_chunks
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
 
@@ -20,38 +21,50 @@ POINT, BILINEAR = 0, 1
 
 
 @njit(cache=True, inline="always")
-def _lookup(kind, tex, u, v, mode, border, out):
+def _lookup_into(kind, tex, u, v, mode, border, out, p):
+    """out[p, ch] = the lookup at (u, v) for every channel of ``out`` (a texture with one channel
+    fills them all). Written element by element, not through a view ``out[p]`` per pixel: each
+    view is a reference-counted object whose atomic count updates, shared by the threads, were
+    measured to cost up to half the time of random lookups."""
+    nc = tex.shape[2]
     if kind == POINT:
-        point_lookup(tex, u, v, mode, border, out)
+        i, j = point_setup(u, v, tex.shape[1], tex.shape[0], mode)
+        for ch in range(nc):
+            out[p, ch] = texel(tex, i, j, ch, border)
     else:
-        bilinear_lookup(tex, u, v, mode, border, out)
+        i0, i1, j0, j1, a, b = bilinear_setup(u, v, tex.shape[1], tex.shape[0], mode)
+        for ch in range(nc):
+            out[p, ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
+    for ch in range(nc, out.shape[1]):
+        out[p, ch] = out[p, 0]
 
 
-@njit(cache=True, parallel=True)
-def _points(kind, tex, uv, mode, border, out):
-    for k in prange(uv.shape[0]):
-        _lookup(kind, tex, uv[k, 0], uv[k, 1], mode, border, out[k])
+@njit(cache=True)
+def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image):
+    # flat (H W, C) views, made once per range: a pixel's row and column would cost an integer
+    # division per lookup
+    uv = uv_image.reshape(-1, 2)
+    out = image.reshape(-1, image.shape[2])
+    for k in range(k0, k1):
+        p = idx[k]
+        _lookup_into(kind, tex, uv[p, 0], uv[p, 1], mode, border, out, p)
 
 
 @njit(cache=True, parallel=True)
 def _pixels(kind, tex, mode, border, uv_image, idx, image):
-    width = image.shape[1]
-    nc = tex.shape[2]
-    for k in prange(idx.shape[0]):
-        r = idx[k] // width
-        c = idx[k] - r * width
-        px = image[r, c]
-        _lookup(kind, tex, uv_image[r, c, 0], uv_image[r, c, 1], mode, border, px)
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):
+        _pixels_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv_image, idx, image)
 
 
 def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
-    """Colours (N, C) float64 of ``texture`` at uv (N, 2) by the footprint-free filter ``kind``."""
-    uv, _ = check_inputs(texture, uv, jacobian)
-    out = np.empty((len(uv), texture.channels))
-    _points(kind, texture.linear, uv, texture.wrap_code, texture.border_linear, out)
-    return out
+    """Colours (N, C) float64 of ``texture`` at uv (N, 2) by the footprint-free filter ``kind``:
+    the renderer's fused kernel on a 1 x N "image", so the two paths agree by construction."""
+    uv, _ = check_inputs(texture, uv, jacobian, footprint=False)
+    n = len(uv)
+    out = np.empty((1, n, texture.channels))
+    _pixels(kind, texture.linear, texture.wrap_code, texture.border_linear, uv.reshape(1, n, 2), np.arange(n, dtype=np.int64), out)
+    return out[0]
 
 
 def shade_pixels(kind: int, texture, uv_image, idx, image):
