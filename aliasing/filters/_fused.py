@@ -1,9 +1,9 @@
-"""The compiled loop of the footprint-free filters (point, bilinear), one serving both paths.
+"""The compiled loops of the footprint-free filters (point, bilinear), one lookup serving both.
 
 ``pixels`` shades the flat pixel indices of an (H, W, 3) image straight from the (H, W, 2) uv
 buffer, with no intermediate (N, C) arrays (a 1024^2 frame spent 20 ms allocating and copying
-them): the renderer's fused pass. The public ``sample`` runs it on a 1 x N "image" of its uv, so
-the two agree by construction. The filter is chosen by an integer switch rather than by passing
+them): the renderer's fused pass. ``points``, the public ``sample``, runs the same inlined
+lookup over a list of uv. The filter is chosen by an integer switch rather than by passing
 the lookup function (measured 2x slower) or closing over it (numba then recompiled the loops in
 every process, 1.4-3 s a command)."""
 
@@ -23,9 +23,9 @@ POINT, BILINEAR = 0, 1
 @njit(cache=True, inline="always")
 def _lookup_into(kind, tex, u, v, mode, border, out, p):
     """out[p, ch] = the lookup at (u, v) for every channel of ``out`` (a texture with one channel
-    fills them all). Written element by element, not through a view ``out[p]`` per pixel: each
-    view is a reference-counted object whose atomic count updates, shared by the threads, were
-    measured to cost up to half the time of random lookups."""
+    fills them all). Written element by element, not through a view ``out[p]`` per pixel (each
+    view is a reference-counted object: in a micro-benchmark on the loaded 2-core machine the
+    views took up to half the time of random lookups; unloaded the two were within noise)."""
     nc = tex.shape[2]
     if kind == POINT:
         i, j = point_setup(u, v, tex.shape[1], tex.shape[0], mode)
@@ -37,6 +37,21 @@ def _lookup_into(kind, tex, u, v, mode, border, out, p):
             out[p, ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
     for ch in range(nc, out.shape[1]):
         out[p, ch] = out[p, 0]
+
+
+@njit(cache=True)
+def _points_rows(k0, k1, kind, tex, mode, border, uv, out):
+    for k in range(k0, k1):
+        _lookup_into(kind, tex, uv[k, 0], uv[k, 1], mode, border, out, k)
+
+
+@njit(cache=True, parallel=True)
+def _points(kind, tex, mode, border, uv, out):
+    """out[k] = the lookup at uv[k]: the public ``sample``, the same inlined lookup as `_pixels`
+    without the pixel index array (random lookups were measured 10-15% slower through it)."""
+    n = uv.shape[0]
+    for c in prange(n_chunks(n)):
+        _points_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv, out)
 
 
 @njit(cache=True)
@@ -59,12 +74,12 @@ def _pixels(kind, tex, mode, border, uv_image, idx, image):
 
 def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
     """Colours (N, C) float64 of ``texture`` at uv (N, 2) by the footprint-free filter ``kind``:
-    the renderer's fused kernel on a 1 x N "image", so the two paths agree by construction."""
+    the renderer's lookup (`_lookup_into`, inlined in both loops)."""
     uv, _ = check_inputs(texture, uv, jacobian, footprint=False)
     n = len(uv)
-    out = np.empty((1, n, texture.channels))
-    _pixels(kind, texture.linear, texture.wrap_code, texture.border_linear, uv.reshape(1, n, 2), np.arange(n, dtype=np.int64), out)
-    return out[0]
+    out = np.empty((n, texture.channels))
+    _points(kind, texture.linear, texture.wrap_code, texture.border_linear, uv, out)
+    return out
 
 
 def shade_pixels(kind: int, texture, uv_image, idx, image):
