@@ -223,7 +223,7 @@ def _raster_band(
                     duv_out[r, c, 1, 0] = projective_derivative(vv, dnvx, ddx, zz)
                     duv_out[r, c, 1, 1] = projective_derivative(vv, dnvy, ddy, zz)
     # the pixels no triangle covered get the empty values, while the band is still in cache
-    # (writing them up front as well doubled the memory traffic of the covered ones)
+    # (writing them up front would write every covered pixel's uv and Jacobian twice)
     for r in range(r_lo, r_hi):
         for c in range(width):
             covered = tri_out[r, c] >= 0
@@ -269,6 +269,6 @@ def raster_kernel(
     height = depth.shape[0]
     n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
     for band in prange(n_bands):
-        # the band's body is a serial function (as `aliasing.jit` describes): a parfor body this
-        # large was compiled into a loop measured 1.5-2x slower per pixel
+        # the band's body is a serial function, the pattern `aliasing.jit` describes (the parfor
+        # passes then see a small loop; the per-pixel speed was measured the same either way)
         _raster_band(band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra, persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts)
