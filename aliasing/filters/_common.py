@@ -12,7 +12,7 @@ from numba import njit
 from aliasing.errors import FilterError
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["check_inputs", "texel", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
+__all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "texel", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
 
 
 
@@ -39,6 +39,36 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     if not np.all(np.isfinite(jacobian)):
         raise FilterError("jacobian holds NaN or inf; footprints must be finite")
     return np.ascontiguousarray(uv), np.ascontiguousarray(jacobian)
+
+
+def fused_applies(texture, fragments, image, options) -> bool:
+    """Whether a filter's fused pass can shade from ``fragments`` into ``image``: the texture's
+    channels fit the image, the fragments carry the uv Jacobian, and derivatives are exact (quad
+    derivatives need helper pixels the fragments do not hold)."""
+    return texture.channels <= image.shape[2] and fragments.duv is not None and options.derivatives == "exact"
+
+
+def sample_on_row(body, texture, uv, jacobian, options, diagnostics):
+    """A filter's public ``sample`` through its fused pass's one body: ``body(texture, uv_image,
+    duv, idx, jw, jh, image, options, diagnostics)`` run on a 1 x N "image" with the Jacobian
+    already in texels (scale 1), so the public lookup equals the fused one by construction.
+    Returns (colours (N, C), what ``body`` returns)."""
+    uv, jac = check_inputs(texture, uv, jacobian)
+    n = len(uv)
+    out = np.empty((1, n, texture.channels))
+    res = body(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
+    return out[0], res
+
+
+def shade_fused(body, texture, fragments, idx, image, options, diagnostics) -> bool:
+    """A filter's fused pass: ``body`` (`sample_on_row`'s) writes ``image`` at the flat pixel
+    indices ``idx`` with uv and the Jacobian read in place from the fragments (no gathered
+    arrays, the Jacobian scaled to texels on the fly); False, doing nothing, where
+    `fused_applies` says it does not apply."""
+    if not fused_applies(texture, fragments, image, options):
+        return False
+    body(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
+    return True
 
 
 @njit(cache=True, inline="always")

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import math
+from functools import partial
 
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_combine, bilinear_setup, check_inputs
+from aliasing.filters._common import bilinear_combine, bilinear_setup, sample_on_row, shade_fused
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.footprint import texel_jacobian
@@ -108,30 +109,28 @@ def top_level(lam_max: float, q: int) -> int:
     return min(q, int(math.floor(lam_max)) + 1)
 
 
+def _shade_mip(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics, *, nearest: bool):
+    """The one body of `sample_mip` and `shade_pixels_mip` (`aliasing.filters._common.sample_on_row`,
+    `shade_fused`): lambda from the uv Jacobian buffer scaled by (jw, jh) in place, then the
+    lookups written into ``image`` at the flat pixel indices ``idx``. Only the levels the frame
+    touches (up to the coarsest lambda asks for) are built. Returns lambda."""
+    pyr = texture.mip(options.linear_light)
+    q = pyr.n_levels - 1
+    lam = np.empty(len(idx))
+    _pixel_lods(duv, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam)
+    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
+    _mip_pixels(buf, off, widths, heights, texture.channels, uv_image, idx, lam, texture.wrap_code, texture.border_linear, nearest, image)
+    _diagnose(diagnostics, lam, q, nearest)
+    return lam
+
+
 def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=None):
     """Shared body of `mip_nearest.sample` and `trilinear.sample`; returns (colours, lambda).
 
     ``diagnostics``, if a dict, receives ``lod`` (lambda, clamped) and ``texels`` (texels read).
-
-    Only the levels the frame touches (up to the coarsest lambda asks for) are built.
+    One compiled MIP kernel serves this and the renderer's fused pass (`_shade_mip`).
     """
-    options = options or FilterOptions()
-    uv, jac = check_inputs(texture, uv, jacobian)
-    pyr = texture.mip(options.linear_light)
-    q = pyr.n_levels - 1
-    n = len(uv)
-    idx = np.arange(n, dtype=np.int64)
-    lam = np.empty(n)
-    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): one compiled
-    # MIP kernel serves both paths, and the public lookup equals the fused one by construction
-    _pixel_lods(jac.reshape(1, n, 2, 2), idx, 1.0, 1.0, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod,
-                options.max_lod, float(q), lam)
-    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
-    out = np.empty((1, n, texture.channels))
-    _mip_pixels(buf, off, widths, heights, texture.channels, uv.reshape(1, n, 2), idx, lam, texture.wrap_code, texture.border_linear,
-                nearest, out)
-    _diagnose(diagnostics, lam, q, nearest)
-    return out[0], lam
+    return sample_on_row(partial(_shade_mip, nearest=nearest), texture, uv, jacobian, options or FilterOptions(), diagnostics)
 
 
 def _packed_for(pyr, lam, nearest):
@@ -156,18 +155,7 @@ def _diagnose(diagnostics, lam, q, nearest):
 def shade_pixels_mip(texture, fragments, idx, image, options, *, nearest: bool, diagnostics=None) -> bool:
     """The renderer's fused MIP pass: ``image[pixel]`` = the trilinear (or nearest-level) lookup
     for flat pixel indices ``idx``, the level of detail computed from the fragments' uv Jacobian
-    in place. The same lambda and lookups as `sample_mip` (equal to rounding, tested) with no per-pixel
-    Jacobian, uv or colour arrays in between. Returns False, doing nothing, where it does not
-    apply (a texture with more channels than the image, quad derivatives)."""
-    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
-        return False
-    pyr = texture.mip(options.linear_light)
-    q = pyr.n_levels - 1
-    lam = np.empty(len(idx))
-    _pixel_lods(fragments.duv, idx, float(texture.width), float(texture.height), LOD_RULE_CODES[options.lod_rule], options.lod_bias,
-                options.min_lod, options.max_lod, float(q), lam)
-    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
-    _mip_pixels(buf, off, widths, heights, texture.channels, fragments.uv, idx, lam, texture.wrap_code, texture.border_linear, nearest,
-                image)
-    _diagnose(diagnostics, lam, q, nearest)
-    return True
+    in place (`_shade_mip`, the body `sample_mip` runs too) with no per-pixel Jacobian, uv or
+    colour arrays in between. Returns False, doing nothing, where it does not apply (a texture
+    with more channels than the image, quad derivatives)."""
+    return shade_fused(partial(_shade_mip, nearest=nearest), texture, fragments, idx, image, options, diagnostics)

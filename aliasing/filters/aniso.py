@@ -26,7 +26,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import sample_on_row, shade_fused
 from aliasing.footprint import FootprintShape, UNIT_SQUARE, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
@@ -124,23 +124,12 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     ``probes`` and ``texels`` (texels read) per pixel.
     """
     options = options or FilterOptions()
-    uv, jac = check_inputs(texture, uv, jacobian)
-    n = len(uv)
-    # the renderer's fused kernels on a 1 x N "image" (J already in texels: scale 1): the public
-    # lookup equals the fused one by construction
-    out = np.empty((1, n, texture.channels))
-    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
-    return out[0]
+    return sample_on_row(_shade, texture, uv, jacobian, options, diagnostics)[0]
 
 
 def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
-    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx``, uv and the
-    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
-    does not apply (more texture channels than the image, quad derivatives)."""
-    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
-        return False
-    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
-    return True
+    """The renderer's fused pass (`aliasing.filters._common.shade_fused`); False where it does not apply."""
+    return shade_fused(_shade, texture, fragments, idx, image, options, diagnostics)
 
 
 def view(texture, uv, jacobian, options) -> FootprintShape:

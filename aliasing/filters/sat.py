@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs
+from aliasing.filters._common import sample_on_row, shade_fused
 from aliasing.footprint import box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
@@ -165,7 +165,7 @@ def _sat_kernel(t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border,
         _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels)
 
 
-def _shade(texture, uv_image, duv, idx, jw, jh, image, diagnostics):
+def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):  # (a box has no options)
     sat = table_for(texture)
     texels = np.empty(len(idx), dtype=np.int64)
     _sat_kernel(sat.table, sat.offset, texture.channels, uv_image, duv, idx, jw, jh, float(texture.width), float(texture.height),
@@ -185,23 +185,12 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
     ``diagnostics``, if a dict, receives ``texels`` (table entries read per channel) per pixel.
     ``options`` are accepted and unused (the box has no level of detail).
     """
-    uv, jac = check_inputs(texture, uv, jacobian)
-    n = len(uv)
-    # the renderer's fused kernel on a 1 x N "image" (J already in texels: scale 1): one compiled
-    # kernel serves both paths, and the public lookup equals the fused one by construction
-    out = np.empty((1, n, texture.channels))
-    _shade(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, diagnostics)
-    return out[0]
+    return sample_on_row(_shade, texture, uv, jacobian, options, diagnostics)[0]
 
 
 def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> bool:
-    """The renderer's fused pass: ``image[pixel]`` for flat pixel indices ``idx`` with uv and the
-    Jacobian read in place from the fragments (no gathered arrays); False, doing nothing, where it
-    does not apply (more texture channels than the image, quad derivatives)."""
-    if texture.channels > image.shape[2] or fragments.duv is None or options.derivatives != "exact":
-        return False
-    _shade(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, diagnostics)
-    return True
+    """The renderer's fused pass (`aliasing.filters._common.shade_fused`); False where it does not apply."""
+    return shade_fused(_shade, texture, fragments, idx, image, options, diagnostics)
 
 
 DESCRIPTOR = FilterDescriptor(
