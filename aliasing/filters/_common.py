@@ -12,7 +12,7 @@ from numba import njit
 from aliasing.errors import FilterError
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "texel", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
+__all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "flat_views", "write_pixel", "texel", "texel_flat", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
 
 
 
@@ -77,6 +77,32 @@ def texel(tex, ii, jj, ch, border):
     if ii < 0 or jj < 0:
         return border[ch]
     return np.float64(tex[jj, ii, ch])
+
+
+@njit(cache=True, inline="always")
+def flat_views(uv_image, image):
+    """A fused pass's flat views, made once per range of pixels: uv (H W, 2), the image (H W, C')
+    and a 4-channel accumulator (textures have at most 4 channels). Per pixel, ``image[r, c]``
+    would be a new reference-counted view and r, c an integer division."""
+    return uv_image.reshape(-1, 2), image.reshape(-1, image.shape[2]), np.zeros(4)
+
+
+@njit(cache=True, inline="always")
+def write_pixel(out, p, acc, nc):
+    """out[p] = acc[:nc] (`flat_views`' image); a grey texture (nc = 1) fills every channel."""
+    for ch in range(out.shape[1]):
+        out[p, ch] = acc[ch if ch < nc else 0]
+
+
+@njit(cache=True, inline="always")
+def texel_flat(buf, base, w, ii, jj, nc, ch, border):
+    """`texel` of a level stored row-major from ``buf[base]`` (w texels wide, nc channels): the
+    packed pyramids' read by index, without a per-lookup (h, w, C) view of the level (each view
+    is a reference-counted array object: a 1024^2 trilinear frame spent about half its shading
+    time making them, 39-70 ms against 22-40 ms for this, paired runs on the 2-core machine)."""
+    if ii < 0 or jj < 0:
+        return border[ch]
+    return np.float64(buf[base + (jj * w + ii) * nc + ch])
 
 
 @njit(cache=True, inline="always")

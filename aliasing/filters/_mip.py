@@ -8,18 +8,19 @@ from functools import partial
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_combine, bilinear_setup, sample_on_row, shade_fused
+from aliasing.filters._common import bilinear_setup, flat_views, sample_on_row, shade_fused, texel_flat, write_pixel
 from aliasing.jit import CHUNK, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.footprint import texel_jacobian
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
+__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "bilinear_in_level", "blend_two", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
 
 @njit(cache=True, inline="always")
 def level_view(buf, off, widths, heights, nc, k):
-    """Level k of a packed pyramid as an (h, w, C) array view."""
+    """Level k of a packed pyramid as an (h, w, C) array view (once per level and pixel: EWA's
+    texel loop; per lookup, `bilinear_in_level` indexes the flat buffer instead)."""
     h = heights[k]
     w = widths[k]
     return buf[off[k] : off[k] + h * w * nc].reshape((h, w, nc))
@@ -27,10 +28,21 @@ def level_view(buf, off, widths, heights, nc, k):
 
 @njit(cache=True, inline="always")
 def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
-    lv = level_view(buf, off, widths, heights, nc, k)
-    i0, i1, j0, j1, a, b = bilinear_setup(u, v, widths[k], heights[k], mode)
+    """out[:nc] += weight * the bilinear lookup at (u, v) in level k of a packed pyramid, read by
+    index (`aliasing.filters._common.texel_flat`). The notes' four weights are multiplied by
+    ``weight`` once for all channels: the same products as `bilinear_combine` when weight = 1,
+    and measured faster than scaling each channel's sum (and than returning the channels as
+    scalars, which numba compiled to slower code: 39-70 ms vs 22-40 ms for a trilinear frame)."""
+    w = widths[k]
+    i0, i1, j0, j1, a, b = bilinear_setup(u, v, w, heights[k], mode)
+    base = off[k]
+    w00 = (1.0 - a) * (1.0 - b) * weight
+    w10 = a * (1.0 - b) * weight
+    w01 = (1.0 - a) * b * weight
+    w11 = a * b * weight
     for ch in range(nc):
-        out[ch] += weight * bilinear_combine(lv, i0, i1, j0, j1, a, b, ch, border)
+        out[ch] += (w00 * texel_flat(buf, base, w, i0, j0, nc, ch, border) + w10 * texel_flat(buf, base, w, i1, j0, nc, ch, border)
+                    + w01 * texel_flat(buf, base, w, i0, j1, nc, ch, border) + w11 * texel_flat(buf, base, w, i1, j1, nc, ch, border))
 
 
 @njit(cache=True, inline="always")
@@ -55,15 +67,12 @@ def linear_levels(lam, q):
 
 
 @njit(cache=True, inline="always")
-def _blend_levels(buf, off, widths, heights, nc, q, u, v, lam, mode, border, nearest, out):
-    """out[:nc] += the MIP lookup at (u, v) and lambda: one level (nearest) or two blended."""
-    if nearest:
-        bilinear_in_level(buf, off, widths, heights, nc, nearest_level(lam, q), u, v, mode, border, out, 1.0)
-    else:
-        d1, d2, f = linear_levels(lam, q)
-        bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, out, 1.0 - f)
-        if f > 0.0:
-            bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, out, f)
+def blend_two(buf, off, widths, heights, nc, d1, d2, f, u, v, mode, border, out):
+    """out[:nc] += (1 - f) level d1 + f level d2 at (u, v) (d2 is not read when f = 0): the
+    trilinear lookup for levels from `linear_levels`."""
+    bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, out, 1.0 - f)
+    if f > 0.0:
+        bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, out, f)
 
 
 @njit(cache=True, parallel=True)
@@ -80,17 +89,25 @@ def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
 
 @njit(cache=True)
 def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
-    width = image.shape[1]
     q = off.shape[0] - 1
-    for k in range(k0, k1):
-        r = idx[k] // width
-        c = idx[k] - r * width
-        px = image[r, c]
-        for ch in range(nc):
-            px[ch] = 0.0
-        _blend_levels(buf, off, widths, heights, nc, q, uv_image[r, c, 0], uv_image[r, c, 1], lam[k], mode, border, nearest, px)
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+    uv, out, acc = flat_views(uv_image, image)
+    # one loop per rule, the choice made once per range: a per-pixel branch between the two
+    # inlined lookups was measured 1.3-1.8x slower
+    if nearest:
+        for k in range(k0, k1):
+            p = idx[k]
+            for ch in range(nc):
+                acc[ch] = 0.0
+            bilinear_in_level(buf, off, widths, heights, nc, nearest_level(lam[k], q), uv[p, 0], uv[p, 1], mode, border, acc, 1.0)
+            write_pixel(out, p, acc, nc)
+    else:
+        for k in range(k0, k1):
+            p = idx[k]
+            for ch in range(nc):
+                acc[ch] = 0.0
+            d1, d2, f = linear_levels(lam[k], q)
+            blend_two(buf, off, widths, heights, nc, d1, d2, f, uv[p, 0], uv[p, 1], mode, border, acc)
+            write_pixel(out, p, acc, nc)
 
 
 @njit(cache=True, parallel=True)

@@ -26,11 +26,11 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import sample_on_row, shade_fused
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import FootprintShape, UNIT_SQUARE, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
-from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
+from aliasing.filters._mip import blend_two, levels_read, linear_levels, top_level
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, probe_offset, probe_setup
 from aliasing.filters.options import FilterOptions
 
@@ -53,31 +53,24 @@ def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, la
 
 @njit(cache=True)
 def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
-    width = image.shape[1]
     flat = duv.reshape(-1, 2, 2)
+    uv, out, px = flat_views(uv_image, image)
     first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
     probe = np.zeros(4)
     for k in range(k0, k1):
         p_ = idx[k]
-        r = p_ // width
-        c = p_ - r * width
-        px = image[r, c]
         for ch in range(nc):
             px[ch] = 0.0
         j00, j01, j10, j11 = texel_jacobian(flat[p_, 0, 0], flat[p_, 0, 1], flat[p_, 1, 0], flat[p_, 1, 1], jw, jh)
         n, _, _, ax, ay = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         d1, d2, f = linear_levels(lam[k], q)
-        u0 = uv_image[r, c, 0]
-        v0 = uv_image[r, c, 1]
+        u0 = uv[p_, 0]
+        v0 = uv[p_, 1]
         for p in range(n):
             t = probe_offset(p, n)
-            u = u0 + t * ax / w0
-            v = v0 + t * ay / h0
             for ch in range(nc):
                 probe[ch] = 0.0
-            bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, probe, 1.0 - f)
-            if f > 0.0:
-                bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, probe, f)
+            blend_two(buf, off, widths, heights, nc, d1, d2, f, u0 + t * ax / w0, v0 + t * ay / h0, mode, border, probe)
             if p == 0:
                 for ch in range(nc):
                     first[ch] = probe[ch]
@@ -86,8 +79,7 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
                 px[ch] += (probe[ch] - first[ch]) / n
         for ch in range(nc):
             px[ch] += first[ch]
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+        write_pixel(out, p_, px, nc)
 
 
 @njit(cache=True, parallel=True)

@@ -30,7 +30,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import sample_on_row, shade_fused
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
@@ -66,13 +66,11 @@ def rip_lods(texture, jacobian, options) -> np.ndarray:
 
 @njit(cache=True)
 def _rip_rows(k0, k1, buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image):
-    width = image.shape[1]
+    uv, out, px = flat_views(uv_image, image)
     for k in range(k0, k1):
-        r = idx[k] // width
-        c = idx[k] - r * width
-        px = image[r, c]
-        u = uv_image[r, c, 0]
-        v = uv_image[r, c, 1]
+        p = idx[k]
+        u = uv[p, 0]
+        v = uv[p, 1]
         for ch in range(nc):
             px[ch] = 0.0
         i0, i1, fu = linear_levels(lam[k, 0], qu)
@@ -88,8 +86,7 @@ def _rip_rows(k0, k1, buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, 
                     continue
                 j = j0 if b == 0 else j1
                 bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, u, v, mode, border, px, wi * wj)
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+        write_pixel(out, p, px, nc)
 
 
 @njit(cache=True, parallel=True)

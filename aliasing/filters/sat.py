@@ -28,7 +28,7 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import sample_on_row, shade_fused
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, n_chunks
@@ -130,18 +130,15 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
 def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
     """Pixels idx[k0:k1] of ``image`` (H, W, C'), uv and the uv Jacobian read in place from the
     (H, W, 2) and (H, W, 2, 2) buffers, the Jacobian scaled by (jw, jh) to texels per pixel."""
-    width = image.shape[1]
     flat = duv.reshape(-1, 2, 2)
     periodic = mode != CLAMP and mode != BORDER
+    uv, out, px = flat_views(uv_image, image)
     for k in range(k0, k1):
         p = idx[k]
-        r = p // width
-        c = p - r * width
-        px = image[r, c]
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         # the rectangle in the table's texel units (the base level's, scaled to the period)
-        cx = uv_image[r, c, 0] * w0
-        cy = uv_image[r, c, 1] * h0
+        cx = uv[p, 0] * w0
+        cy = uv[p, 1] * h0
         bu, bv = box_extents(j00, j01, j10, j11)
         eu = max(0.5 * bu, 0.5)
         ev = max(0.5 * bv, 0.5)
@@ -154,8 +151,7 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
             else:
                 s = _box_clamped(t, x0, x1, y0, y1, ch, mode == BORDER, border)
             px[ch] = offset[ch] + s / area
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+        write_pixel(out, p, px, nc)
 
 
 @njit(cache=True, parallel=True)
