@@ -11,16 +11,16 @@ from aliasing.filters import PLAIN_FILTER, get_descriptor
 from aliasing.footprint import global_triangles
 from aliasing.frame import Frame
 from aliasing.methods import check_method, check_options, method_names, parse_method, require_method
-from aliasing.raster import Fragments, rasterize
+from aliasing.raster import Fragments, FrameBuffers, rasterize
 from aliasing.raster.derivatives import quad_jacobian
-from aliasing.raster.fragments import fill_uncovered, gather_rows, scatter_rows
+from aliasing.raster.fragments import allocator, fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
 __all__ = ["Frame", "render", "shade", "method_names", "check_method", "own_bilinear", "check_peer_frame"]
 
 
 def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None,
-          diagnostics=None) -> np.ndarray:
+          diagnostics=None, buffers: FrameBuffers | None = None) -> np.ndarray:
     """Colour each covered pixel by sampling its object's texture with the named filter.
 
     ``textures[k]`` is the `Texture` of object k; uncovered pixels get ``background`` (linear RGB).
@@ -28,11 +28,12 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     with ``options.derivatives == "quad"`` GPU-style 2 x 2 quad differences (which need the
     ``meshes`` and ``camera`` to evaluate helper pixels). ``diagnostics``, if a dict, receives the
     footprint filter's per-pixel diagnostics in covered-pixel order (one object's; the last one's
-    when there are several).
+    when there are several). ``buffers``: write the image into this reused memory
+    (`aliasing.raster.FrameBuffers`; the next frame made with it overwrites it).
     """
     desc = get_descriptor(filter_name)
     h, w = fragments.shape
-    image = np.empty((h, w, 3))
+    image = allocator(buffers)("image", (h, w, 3))
     fill_uncovered(image, fragments.mask, np.asarray(background, dtype=np.float64))  # every covered pixel is shaded below
     ids = fragments.object_id
     if len(textures) > 1 and fragments.mask.any() and int(ids.max()) >= len(textures):
@@ -87,7 +88,8 @@ def check_peer_frame(scene, fragments: Fragments, image, coverage, what: str):
 
 
 def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None,
-           plan=None, options=None, fragments: Fragments | None = None, diagnostics: bool = False, check: bool = True) -> Frame:
+           plan=None, options=None, fragments: Fragments | None = None, diagnostics: bool = False, check: bool = True,
+           buffers: FrameBuffers | None = None) -> Frame:
     """Render a `Scene` with its render settings (``filter_name``/``interpolation``/``options``
     override them): the one way a frame is made (the CLI, studies, the report, the views and the
     distortion statistics all call it).
@@ -111,6 +113,11 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     bilinear frame of the scene (`check_peer_frame`: coverage, handedness, v direction, pixel
     centres), else an AlignmentError names the mismatch; ``Frame.alignment`` holds the check.
     Its timings: "shade" the peer's frame alone, "setup" its context, uploads and MIP builds.
+
+    ``buffers`` (`aliasing.raster.FrameBuffers`): rasterize and shade into this reused memory,
+    as a renderer keeps its framebuffer between frames (no page faults of a new G-buffer and
+    image every frame); the frame returned is overwritten by the next one made with the same
+    buffers. A peer or the reference allocates its own image.
     """
     from aliasing.reference import DEFAULT_SAMPLES, reference_image
 
@@ -131,7 +138,7 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
         plan = plan or make_plan(scene, filter_name=name, diagnostics=diagnostics)
         fragments = rasterize(meshes, scene.camera, interpolation or settings.interpolation,
                               jacobian=plan.on("footprints"), extras=False,
-                              perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters)
+                              perspective_auto=not plan.forced, depth_test=plan.on("z_buffer"), counters=counters, buffers=buffers)
     frags = fragments
     if plan is not None and plan.forced:  # the full path: every pyramid and table built, whether read or not
         for t in textures:
@@ -161,7 +168,7 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
             diag["error_bound"] = rstats["error_bound"]
     else:
         image = shade(frags, textures, name, options, settings.background, meshes=meshes, camera=scene.camera,
-                      diagnostics=diag if diagnostics else None)
+                      diagnostics=diag if diagnostics else None, buffers=buffers)
         counters["reference_pixels"] = 0
     t2 = time.perf_counter()
     built = [t.built() for t in textures]

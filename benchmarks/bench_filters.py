@@ -14,7 +14,8 @@ import numpy as np
 import OpenImageIO as oiio
 
 
-from aliasing.peers import GLRenderer, best_of
+from aliasing.peers import GLRenderer, best_interleaved, best_of
+from aliasing.raster import FrameBuffers
 from aliasing.render import render
 from aliasing.scene import parse_scene
 from aliasing.texture import Texture
@@ -65,28 +66,36 @@ def _scene(size: int, obliquity: float | None = None):
 
 
 def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, names=tuple(GL_CLOSEST)):
+    """Each method's frame against llvmpipe's mode implementing its rule, both in their best
+    honest configuration (frame memory kept between frames, no depth test for the one plane),
+    measured in interleaved rounds; our frame into new memory is printed beside it."""
     scene = _scene(size, obliquity)
     gl = GLRenderer(size, size)
     textures = [scene.textures[o.texture] for o in scene.objects]
+    buffers = FrameBuffers()
     what = "example oblique plane" if obliquity is None else f"plane at {obliquity} degrees reaching the horizon"
-    print(f"frame {size}x{size}, {what}; peer: OpenGL 3.3 on {gl.renderer}")
+    print(f"frame {size}x{size}, {what}; peer: OpenGL 3.3 on {gl.renderer} (no depth test, readback into kept memory)")
     gl_times = {}
     for mode in ("nearest", "linear", "linear_mipmap_nearest", "trilinear", "aniso16"):
         gl.setup(scene.camera, [o.mesh for o in scene.objects], textures, mode)
-        gl_times[mode] = best_of(lambda: gl.frame(readback=True), repeats)
+        gl_times[mode] = best_interleaved({mode: lambda: gl.frame(readback=True, depth_test=False, reuse=True)}, rounds=1, repeats=repeats)[mode]
     print(f"  llvmpipe LINEAR_MIPMAP_LINEAR with 16x anisotropy: {gl_times['aniso16'] * 1e3:.1f} ms")
     for name in names:
-        ours = best_of(lambda: render(scene, filter_name=name), repeats)
         peer = GL_CLOSEST[name]
-        theirs = gl_times[peer]
-        line = f"  {name:12s} aliasing {ours * 1e3:8.1f} ms   llvmpipe {peer:22s} {theirs * 1e3:7.1f} ms  ratio {ours / theirs:6.2f}x"
+        gl.setup(scene.camera, [o.mesh for o in scene.objects], textures, peer)
+        t = best_interleaved({"ours": lambda: render(scene, filter_name=name, buffers=buffers),
+                              "fresh": lambda: render(scene, filter_name=name),
+                              "gl": lambda: gl.frame(readback=True, depth_test=False, reuse=True)}, rounds=repeats, repeats=2)
+        theirs = min(t["gl"], gl_times[peer])
+        line = (f"  {name:12s} aliasing {t['ours'] * 1e3:8.1f} ms (new memory {t['fresh'] * 1e3:6.1f})   llvmpipe {peer:22s} "
+                f"{theirs * 1e3:7.1f} ms  ratio {t['ours'] / theirs:6.2f}x")
         if name in ("rip", "aniso", "ewa", "sat"):
-            r = ours / gl_times["aniso16"]
+            r = t["ours"] / gl_times["aniso16"]
             line += f"   vs llvmpipe 16x aniso: {r:.3g}x" + (f" ({1 / r:.0f}x faster)" if r < 1 else "")
         print(line)
-    t_tri = best_of(lambda: render(scene, filter_name="trilinear"), repeats)
-    t_ref = best_of(lambda: render(scene, filter_name="reference"), repeats)
-    print(f"  reference (exact box average) costs {t_ref / t_tri:.1f} trilinear frames (target at most 10)")
+    t = best_interleaved({"tri": lambda: render(scene, filter_name="trilinear", buffers=buffers),
+                          "ref": lambda: render(scene, filter_name="reference", buffers=buffers)}, rounds=repeats, repeats=2)
+    print(f"  reference (exact box average) costs {t['ref'] / t['tri']:.1f} trilinear frames (target at most 10)")
 
 
 if __name__ == "__main__":

@@ -16,8 +16,9 @@ import numpy as np
 import scipy.ndimage as ndi
 
 
-from aliasing.peers import GLRenderer, best_of
+from aliasing.peers import GLRenderer, best_interleaved, best_of
 from aliasing.filters import get_filter
+from aliasing.raster import FrameBuffers
 from aliasing.render import render
 from aliasing.scene import parse_scene
 from aliasing.texture import checkerboard
@@ -26,25 +27,32 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def frames(size: int, repeats: int):
+    """Each footprint-free filter's 1024^2 frame against llvmpipe's, both in their best honest
+    configuration: frame memory reused between frames (our `FrameBuffers`, GL's framebuffer
+    and ``read_into``), no depth test (one plane: our planner skips the z-buffer). Our frame
+    into new memory every time is printed beside it."""
     data = tomllib.loads((ROOT / "studies" / "oblique_plane.toml").read_text())
     data["camera"]["resolution"] = [size, size]
     scene = parse_scene(data, base=ROOT / "studies")
     cam = scene.camera
     gl = GLRenderer(size, size)
-    print(f"frame {size}x{size}, example oblique plane; peer: OpenGL 3.3 on {gl.renderer}")
-    print(f"  {'filter':10s} {'aliasing':>10s} {'llvmpipe':>10s} {'ratio':>7s}   agreement")
+    buffers = FrameBuffers()
+    print(f"frame {size}x{size}, example oblique plane; peer: OpenGL 3.3 on {gl.renderer} (no depth test, readback into kept memory)")
+    print(f"  {'filter':10s} {'aliasing':>10s} {'llvmpipe':>10s} {'ratio':>7s}   {'new memory':>10s}   agreement")
     for name in ("point", "bilinear"):
-        ours = best_of(lambda: render(scene, filter_name=name), repeats)
         gl.setup(cam, [o.mesh for o in scene.objects], [scene.textures[o.texture] for o in scene.objects],
                  {"point": "nearest", "bilinear": "linear"}[name])
-        theirs = best_of(lambda: gl.frame(readback=True), repeats)
+        t = best_interleaved({"ours": lambda: render(scene, filter_name=name, buffers=buffers),
+                              "fresh": lambda: render(scene, filter_name=name),
+                              "gl": lambda: gl.frame(readback=True, depth_test=False, reuse=True)}, rounds=max(1, repeats // 2))
         img_gl = gl.frame()[:, :, :3]
         frame = render(scene, filter_name=name)
         m = frame.mask
         within = np.mean(np.abs(img_gl[m] - frame.image[m]).max(axis=1) <= 1 / 255)
-        print(f"  {name:10s} {ours * 1e3:8.1f}ms {theirs * 1e3:8.1f}ms {ours / theirs:6.2f}x   {within:.4f} of covered pixels within 1/255")
-        r = frame.timings
-        print(f"  {'':10s} stages: raster {r['raster'] * 1e3:.1f} ms, shade {r['shade'] * 1e3:.1f} ms")
+        print(f"  {name:10s} {t['ours'] * 1e3:8.1f}ms {t['gl'] * 1e3:8.1f}ms {t['ours'] / t['gl']:6.2f}x   {t['fresh'] * 1e3:8.1f}ms   "
+              f"{within:.4f} of covered pixels within 1/255")
+        r = render(scene, filter_name=name, buffers=buffers).timings
+        print(f"  {'':10s} stages (reused memory): raster {r['raster'] * 1e3:.1f} ms, shade {r['shade'] * 1e3:.1f} ms")
 
 
 def raster_stages(size: int, repeats: int):
@@ -63,14 +71,17 @@ def raster_stages(size: int, repeats: int):
     for threads in sorted({1, full}):
         numba.set_num_threads(threads)
         for jac in (True, False):
-            best = {}
-            for _ in range(repeats):
-                t = {}
-                rasterize(meshes, scene.camera, jacobian=jac, extras=False, timings=t)
-                best = {k: min(v, best.get(k, v)) for k, v in t.items()}
-            total = best_of(lambda: rasterize(meshes, scene.camera, jacobian=jac, extras=False), repeats)
-            split = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in best.items())
-            print(f"  {threads} thread(s), {'with' if jac else 'without'} Jacobian: {total * 1e3:6.2f} ms ({split})")
+            for reuse in (True, False):
+                buffers = FrameBuffers() if reuse else None
+                best = {}
+                for _ in range(repeats):
+                    t = {}
+                    rasterize(meshes, scene.camera, jacobian=jac, extras=False, depth_test=False, timings=t, buffers=buffers)
+                    best = {k: min(v, best.get(k, v)) for k, v in t.items()}
+                total = best_of(lambda: rasterize(meshes, scene.camera, jacobian=jac, extras=False, depth_test=False, buffers=buffers), repeats)
+                split = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in best.items())
+                print(f"  {threads} thread(s), {'with' if jac else 'without'} Jacobian, {'reused' if reuse else 'new'} memory: "
+                      f"{total * 1e3:6.2f} ms ({split})")
     numba.set_num_threads(full)
 
 

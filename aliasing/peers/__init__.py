@@ -12,7 +12,7 @@ import time
 from aliasing.peers import gl, mitsuba, oiio
 from aliasing.peers.gl import GLRenderer
 
-__all__ = ["FAMILIES", "GLRenderer", "best_of"]
+__all__ = ["FAMILIES", "GLRenderer", "best_of", "best_interleaved"]
 
 #: prefix -> family, in the order method names are listed
 FAMILIES = {f.prefix: f for f in (gl.FAMILY, oiio.FAMILY, mitsuba.FAMILY)}
@@ -26,4 +26,15 @@ def best_of(fn, repeats: int = 5) -> float:
         t = time.perf_counter()
         fn()
         best = min(best, time.perf_counter() - t)
+    return best
+
+
+def best_interleaved(fns: dict, rounds: int = 5, repeats: int = 3) -> dict:
+    """{name: best wall time} of each function, measured in ``rounds`` interleaved rounds of
+    `best_of` ``repeats``: on a shared machine slow phases last seconds, and timing one side
+    after the other put them on one side only (the same code was measured 25% apart that way)."""
+    best = {k: float("inf") for k in fns}
+    for _ in range(rounds):
+        for k, fn in fns.items():
+            best[k] = min(best[k], best_of(fn, repeats))
     return best

@@ -169,18 +169,32 @@ class GLRenderer:
             tex.anisotropy = aniso
             self.draws.append((vao, vbo, tex, len(data)))
 
-    def frame(self, readback: bool = True):
-        """Draw; (H, W, 4) float32 with row 0 at the top (alpha 1 where covered), or None."""
+    def frame(self, readback: bool = True, *, depth_test: bool = True, reuse: bool = False):
+        """Draw; (H, W, 4) float32 with row 0 at the top (alpha 1 where covered), or None.
+
+        ``depth_test=False``: no depth test, GL's best honest configuration for a single plane
+        (our planner skips the z-buffer there too). ``reuse``: read back into memory kept
+        between frames (``fbo.read_into``), as our renderer's `FrameBuffers`; the array returned
+        is overwritten by the next such frame."""
         mgl = self.moderngl
         self.fbo.use()
         self.ctx.viewport = (0, 0, self.width, self.height)
-        self.ctx.enable(mgl.DEPTH_TEST)
+        if depth_test:
+            self.ctx.enable(mgl.DEPTH_TEST)
+        else:
+            self.ctx.disable(mgl.DEPTH_TEST)
         self.fbo.clear(0.0, 0.0, 0.0, 0.0, depth=1.0)
         for vao, _, tex, count in self.draws:
             tex.use(0)
             vao.render(mgl.TRIANGLES, vertices=count)
         if readback:
-            raw = self.fbo.read(components=4, dtype="f4")
+            if reuse:
+                if getattr(self, "_readback", None) is None:
+                    self._readback = bytearray(self.width * self.height * 16)
+                self.fbo.read_into(self._readback, components=4, dtype="f4")
+                raw = self._readback
+            else:
+                raw = self.fbo.read(components=4, dtype="f4")
             return np.frombuffer(raw, dtype="f4").reshape(self.height, self.width, 4)[::-1]
         self.ctx.finish()
         return None

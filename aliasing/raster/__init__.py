@@ -16,10 +16,10 @@ from aliasing.camera import Camera, check_frame_memory
 from aliasing.errors import SceneError
 from aliasing.geometry.mesh import Mesh
 from aliasing.raster.clip import clip_triangles
-from aliasing.raster.fragments import Fragments
+from aliasing.raster.fragments import Fragments, FrameBuffers, allocator
 from aliasing.raster.kernel import BAND_ROWS, raster_kernel
 
-__all__ = ["rasterize", "Fragments", "INTERPOLATIONS", "GUARD_BAND_PX"]
+__all__ = ["rasterize", "Fragments", "FrameBuffers", "INTERPOLATIONS", "GUARD_BAND_PX"]
 
 INTERPOLATIONS = ("perspective", "affine")
 
@@ -30,7 +30,7 @@ GUARD_BAND_PX = float(2**24)
 
 def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jacobian: bool = True, extras: bool = True,
               perspective_auto: bool = True, depth_test: bool = True, counters: dict | None = None,
-              timings: dict | None = None) -> Fragments:
+              timings: dict | None = None, buffers: FrameBuffers | None = None) -> Fragments:
     """Rasterize one mesh or a sequence of meshes (object ids 0, 1, ...) seen by ``camera``.
 
     Parameters
@@ -57,6 +57,9 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         Receives the stage times in seconds: ``setup`` (camera space, clipping, projection),
         ``allocate`` (the output buffers, uninitialised), ``kernel`` (filling, covering,
         interpolating, the coverage mask: the first touch of the buffers' memory is paid here).
+    buffers : FrameBuffers, optional
+        Write the fragments into this reused memory instead of new arrays (no page faults after
+        the first frame); the returned fragments are overwritten by the next frame made with it.
     """
     if interpolation not in INTERPOLATIONS:
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
@@ -82,14 +85,15 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     # uninitialised: the kernel writes every pixel, band by band in parallel; numpy's
     # single-threaded fills and first touch of these ~64 MB (1024^2) were measured at 18 ms on the
     # 2-core machine, more than the covering itself
-    depth = np.empty((h, w))
-    tri_out = np.empty((h, w), dtype=np.int32)
-    obj_out = np.empty((h, w), dtype=np.int32)
-    uv_out = np.empty((h, w, 2))
-    duv_out = np.empty((h, w, 2, 2) if jacobian else (1, 1, 2, 2))
-    zcam = np.empty((h, w) if extras else (1, 1))
-    bary_out = np.empty((h, w, 3) if extras else (1, 1, 3))
-    mask = np.empty((h, w), dtype=np.bool_)
+    get = allocator(buffers)
+    depth = get("depth", (h, w))
+    tri_out = get("triangle_id", (h, w), np.int32)
+    obj_out = get("object_id", (h, w), np.int32)
+    uv_out = get("uv", (h, w, 2))
+    duv_out = get("duv", (h, w, 2, 2)) if jacobian else np.empty((1, 1, 2, 2))
+    zcam = get("z", (h, w)) if extras else np.empty((1, 1))
+    bary_out = get("bary", (h, w, 3)) if extras else np.empty((1, 1, 3))
+    mask = get("mask", (h, w), np.bool_)
     counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
     t2 = time.perf_counter()
     if not all_pos:  # no mesh: the kernel still fills the empty frame

@@ -9,7 +9,7 @@ from numba import njit, prange
 
 from aliasing.footprint import texel_jacobian
 
-__all__ = ["Fragments"]
+__all__ = ["Fragments", "FrameBuffers"]
 
 
 @dataclass(frozen=True, eq=False)
@@ -56,6 +56,39 @@ class Fragments:
     def pixel_indices(self, where=None) -> np.ndarray:
         """Flat indices (row-major) of the pixels ``where`` (default: the covered ones)."""
         return np.flatnonzero(self.mask if where is None else where)
+
+
+class FrameBuffers:
+    """Memory for frames of one size, reused from one frame to the next as a renderer keeps its
+    framebuffer: `aliasing.raster.rasterize` and `aliasing.render.render` given ``buffers=``
+    write into these arrays instead of allocating new ones (a fresh 1024^2 G-buffer pays the
+    page faults of its ~64 MB on first touch, every frame).
+
+    The frame returned lives in this memory: the next frame made with the same buffers
+    overwrites it. Copy what you keep, or give each frame you keep its own buffers.
+    """
+
+    def __init__(self):
+        self._arrays: dict = {}
+
+    def get(self, name: str, shape: tuple, dtype=np.float64) -> np.ndarray:
+        """The array ``name`` of this shape and dtype, uninitialised: the one kept from the last
+        frame when it matches, else a new one (kept for the next)."""
+        a = self._arrays.get(name)
+        if a is None or a.shape != tuple(shape) or a.dtype != np.dtype(dtype):
+            a = np.empty(shape, dtype=dtype)
+            self._arrays[name] = a
+        return a
+
+    def nbytes(self) -> int:
+        return sum(a.nbytes for a in self._arrays.values())
+
+
+def allocator(buffers: FrameBuffers | None):
+    """``get(name, shape, dtype)``: from ``buffers`` when given, else a new uninitialised array."""
+    if buffers is not None:
+        return buffers.get
+    return lambda name, shape, dtype=np.float64: np.empty(shape, dtype=dtype)
 
 
 @njit(cache=True, parallel=True)

@@ -13,7 +13,7 @@ import numpy as np
 
 from aliasing import __version__
 from aliasing.metrics import measure
-from aliasing.raster import rasterize
+from aliasing.raster import FrameBuffers, rasterize
 from aliasing.filters import DEFAULT_FILTER
 from aliasing.methods import describe
 from aliasing.jit import compile_log
@@ -22,7 +22,7 @@ from aliasing.render import render
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 6  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes
+CACHE_VERSION = 7  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes; 7: raster time into reused buffers
 
 
 def environment() -> dict:
@@ -185,9 +185,10 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         d = (frags.uv[both] - exact.uv[both]) * np.array([tex.width, tex.height])
         uv_error = float(np.sqrt(np.mean(np.sum(d * d, axis=1)))) if both.any() else 0.0
     t_raster = np.inf
-    for _ in range(study.repeats):  # best of repeats, like the shading stage
+    reused = FrameBuffers()  # these frames are only timed: into memory kept between them, as a renderer does
+    for _ in range(study.repeats + 1):  # best of repeats, like the shading stage (the first touches the memory)
         t0 = time.perf_counter()
-        rasterize(meshes, cam, **raster_kw)
+        rasterize(meshes, cam, buffers=reused, **raster_kw)
         t_raster = min(t_raster, time.perf_counter() - t0)
     ref_frame, t_ref = _timed_reference(scene, frags, study.repeats)
     ref = ref_frame.image
