@@ -78,7 +78,7 @@ def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, n
     gl_times = {}
     for mode in ("nearest", "linear", "linear_mipmap_nearest", "trilinear", "aniso16"):
         gl.setup(scene.camera, [o.mesh for o in scene.objects], textures, mode)
-        gl_times[mode] = best_interleaved({mode: lambda: gl.frame(readback=True, depth_test=False, reuse=True)}, rounds=1, repeats=repeats)[mode]
+        gl_times[mode] = best_of(lambda: gl.frame(readback=True, depth_test=False, reuse=True), repeats)
     print(f"  llvmpipe LINEAR_MIPMAP_LINEAR with 16x anisotropy: {gl_times['aniso16'] * 1e3:.1f} ms")
     for name in names:
         peer = GL_CLOSEST[name]

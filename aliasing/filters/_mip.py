@@ -91,8 +91,7 @@ def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
 def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
     q = off.shape[0] - 1
     uv, out, acc = flat_views(uv_image, image)
-    # one loop per rule, the choice made once per range: a per-pixel branch between the two
-    # inlined lookups was measured 1.3-1.8x slower
+    # one loop per rule, the choice made once per range rather than per pixel
     if nearest:
         for k in range(k0, k1):
             p = idx[k]
