@@ -49,3 +49,9 @@ def test_buffers_are_reused_and_resized():
     c = rasterize([o.mesh for o in big.objects], big.camera, buffers=buffers)
     assert c.uv.shape == (64, 64, 2) and c.uv is not a.uv
     assert buffers.nbytes() >= c.uv.nbytes
+
+
+def test_buffers_of_the_wrong_type_are_named():
+    scene = _scene("bilinear")
+    with pytest.raises(TypeError, match="buffers must be an aliasing.raster.FrameBuffers"):
+        render(scene, buffers={})

@@ -87,6 +87,8 @@ class FrameBuffers:
 def allocator(buffers: FrameBuffers | None):
     """``get(name, shape, dtype)``: from ``buffers`` when given, else a new uninitialised array."""
     if buffers is not None:
+        if not isinstance(buffers, FrameBuffers):
+            raise TypeError(f"buffers must be an aliasing.raster.FrameBuffers (or None for new memory), got {type(buffers).__name__}")
         return buffers.get
     return lambda name, shape, dtype=np.float64: np.empty(shape, dtype=dtype)
 
