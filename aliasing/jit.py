@@ -16,6 +16,16 @@ __all__ = ["CHUNK", "n_chunks", "CompileLog", "compile_log"]
 #: into a serial loop keeps the hot path as fast as before (benchmarks/bench_first_run.py).
 CHUNK = 1024
 
+# SIMD. LLVM turns a kernel's inner loop into vector code only when nothing in it branches per
+# element. Two things numba adds by default stop it: (1) with the default error model every
+# floating-point division tests its divisor and raises ZeroDivisionError, a branch per division;
+# ``error_model="numpy"`` drops the test (IEEE division: the same quotient for every nonzero
+# divisor, inf or nan instead of the exception), so the hot kernels use it where each divisor is
+# nonzero by construction (the rasterizer: non-degenerate triangles, depths past the near plane);
+# (2) a signed array index gets a wrap-around for negative values, which turns consecutive
+# addresses into a gather; unsigned (``np.uint64``) indices into a flat view do not. With both the
+# rasterizer's span loop went from scalar to AVX2 code (benchmarks/bench_spine.py, README).
+
 
 @njit(cache=True)
 def n_chunks(n: int) -> int:

@@ -181,3 +181,35 @@ def test_z_buffer_keeps_the_nearer_triangle_and_far_plane_discards():
         assert np.all(ids == order.index(near))
     behind = Mesh(quad(200.0), np.zeros((4, 2)), tris)
     assert not rasterize(behind, cam).mask.any()
+
+
+def _frames_equal(a, b):
+    for name in ("mask", "depth", "triangle_id", "object_id", "uv", "duv"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+
+
+@pytest.mark.parametrize("interpolation", ["perspective", "affine"])
+@pytest.mark.parametrize("seed", range(6))
+def test_span_path_equals_the_per_pixel_path(seed, interpolation):
+    """Without a depth test and without extras the kernel writes each row's exact span without a
+    per-pixel branch; with them it tests every pixel. On scenes where no fragments overlap
+    (random perspective quads, a 64-triangle fan, a floor crossing the far plane, where spans
+    end at the far test) both give the same frame, bit for bit."""
+    rng = np.random.default_rng(seed)
+    cam = Camera(width=97, height=61, fov_y=60, near=0.05, far=6.0)
+    z = rng.uniform(0.1, 9.0, 4)  # some vertices beyond the far plane
+    ang = np.sort(rng.uniform(0, 2 * np.pi, 4))
+    xy = np.stack([np.cos(ang), np.sin(ang)], 1) * 0.6 * z[:, None]
+    quad = Mesh(cam.to_world(np.column_stack([xy, z])), rng.random((4, 2)), [[0, 1, 2], [0, 2, 3]])
+    k = 64
+    a = np.arange(k) * 2 * np.pi / k
+    ring = np.column_stack([0.4 * np.cos(a), 0.3 * np.sin(a), rng.uniform(1.0, 3.0, k)])
+    fan = Mesh(cam.to_world(np.vstack([[0.0, 0.0, 2.0], ring])), rng.random((k + 1, 2)),
+               [[0, 1 + i, 1 + (i + 1) % k] for i in range(k)])
+    floor = Mesh(cam.to_world(np.array([[-3.0, -0.5, 0.2], [3.0, -0.5, 0.2], [3.0, -0.5, 12.0], [-3.0, -0.5, 12.0]])),
+                 np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 9.0], [0.0, 9.0]]), [[0, 1, 2], [0, 2, 3]])
+    for mesh in (quad, fan, floor):
+        checked = rasterize(mesh, cam, interpolation, depth_test=True, extras=True)
+        span = rasterize(mesh, cam, interpolation, depth_test=False, extras=False)
+        assert span.mask.any()
+        _frames_equal(checked, span)

@@ -1,10 +1,11 @@
 """The compiled rasterizer kernel: coverage, z-buffer, interpolation and Jacobian per pixel.
 
 Read top to bottom: per triangle, (1) set up canonical edge functions and the top-left rule,
-(2) for each pixel centre in the bounding box test coverage, (3) compute screen barycentrics alpha',
-(4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv, the
-barycentrics and the exact Jacobian. Rows are split into bands run in parallel; a band owns its
-rows, so there is no race on the z-buffer.
+(2) per row, find the exact span of pixel centres it covers, (3) compute screen barycentrics
+alpha', (4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv,
+the barycentrics and the exact Jacobian. Rows are split into bands run in parallel; a band owns
+its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
+plan knows) a span is written by a loop without branches, which compiles to SIMD code.
 """
 
 from __future__ import annotations
@@ -59,7 +60,27 @@ def _is_top_left(ax, ay, bx, by):
     return dy < 0.0 or (dy == 0.0 and bx > ax)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
+def _covers(px, s0, t0r, d0y, p0x, tl0, s1, t1r, d1y, p1x, tl1, s2, t2r, d2y, p2x, tl2):
+    """Pixel centre column px of the row inside all three edges (top-left rule)."""
+    return (_inside(s0 * (t0r - d0y * (px - p0x)), tl0) and _inside(s1 * (t1r - d1y * (px - p1x)), tl1)
+            and _inside(s2 * (t2r - d2y * (px - p2x)), tl2))
+
+
+@njit(cache=True, inline="always")
+def _depth_at(px, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc):
+    """Camera-space depth of the fragment at pixel centre column px of the row, computed as the
+    pixel loop computes it."""
+    a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
+    a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
+    if persp_t:
+        a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+    else:
+        a0, a1 = a0s, a1s
+    return a0 * za + a1 * zb + (1.0 - a0 - a1) * zc
+
+
+@njit(cache=True, error_model="numpy")  # no zero-division branches: `aliasing.jit`
 def _raster_band(
     band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
     persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
@@ -69,17 +90,27 @@ def _raster_band(
     n_tri = sx.shape[0]
     r_lo = band * BAND_ROWS
     r_hi = min(height, r_lo + BAND_ROWS)
+    # flat views for the span loops' unsigned indices (`aliasing.jit`, "SIMD")
+    depth_f = depth.reshape(-1)
+    tri_f = tri_out.reshape(-1)
+    obj_f = obj_out.reshape(-1)
+    mask_f = mask.reshape(-1)
+    uv_f = uv_out.reshape(-1)
+    duv_f = duv_out.reshape(-1)
+    U1, U2, U3, U4 = np.uint64(1), np.uint64(2), np.uint64(3), np.uint64(4)
     # counters kept in registers and written once per band (per-pixel writes to the shared
     # array were measured to triple the kernel's time through false sharing)
     n_persp = 0
     n_tests = 0
     n_written = 0
-    # the band's rows start empty for the depth test; the buffers come uninitialised
-    # (np.empty), so this first touch is spread over the threads
+    # the band's rows start uncovered (and, for the depth test, infinitely far); the buffers
+    # come uninitialised (np.empty), so this first touch is spread over the threads
     for r in range(r_lo, r_hi):
         for c in range(width):
-            depth[r, c] = np.inf
-            tri_out[r, c] = -1
+            mask[r, c] = False
+        if depth_test:
+            for c in range(width):
+                depth[r, c] = np.inf
     for t in range(n_tri):
         x0, x1, x2 = sx[t, 0], sx[t, 1], sx[t, 2]
         y0, y1, y2 = sy[t, 0], sy[t, 1], sy[t, 2]
@@ -158,18 +189,102 @@ def _raster_band(
             t0r = d0x * (py - p0y)
             t1r = d1x * (py - p1y)
             t2r = d2x * (py - p2y)
+            # (2) coverage with the top-left rule, as an exact span: each edge value is computed
+            # from px by rounded operations that are monotone in px, so along a row the pixels
+            # inside one edge are an interval, and so are those inside all three; walking in from
+            # the widened span's ends with the exact test finds its ends (the same pixels a test
+            # per pixel finds), and the body below runs without a coverage branch
+            while cs <= ce and not _covers(cs + 0.5, s0, t0r, d0y, p0x, tl0, s1, t1r, d1y, p1x, tl1, s2, t2r, d2y, p2x, tl2):
+                cs += 1
+            while ce >= cs and not _covers(ce + 0.5, s0, t0r, d0y, p0x, tl0, s1, t1r, d1y, p1x, tl1, s2, t2r, d2y, p2x, tl2):
+                ce -= 1
+            if cs > ce:
+                continue
+            n_span = ce - cs + 1
+            if persp_t:
+                n_persp += n_span
+            # without a depth test a span whose two ends are nearer than the far plane by far
+            # more than rounding (depth is monotone along a row of a triangle; the computed z'
+            # is within a few ulps of it) has every pixel nearer: it is written without a branch
+            if not depth_test and not want_extra:
+                za0 = _depth_at(cs + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                za1 = _depth_at(ce + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                margin = 1e-9 * (near + 2.0 * far)
+                if max(depth_from_z(za0, near, far), depth_from_z(za1, near, far)) <= far - margin:
+                    n_written += n_span
+                    tid = tri_ids[t]
+                    oid = obj_ids[t]
+                    # flat, unsigned indices, so that the loops below compile to SIMD code
+                    # (`aliasing.jit`); px = (cs + 0.5) + k is exactly c + 0.5
+                    ub = np.uint64(r * width + cs)
+                    pc = cs + 0.5
+                    nn = np.uint64(n_span)
+                    if affine or not persp_t:
+                        for k in range(nn):
+                            px = pc + k
+                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
+                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
+                            a2s = 1.0 - a0s - a1s
+                            if persp_t:
+                                a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                            else:
+                                a0, a1 = a0s, a1s
+                            a2 = 1.0 - a0 - a1
+                            i = ub + k
+                            depth_f[i] = depth_from_z(a0 * za + a1 * zb + a2 * zc, near, far)
+                            tri_f[i] = tid
+                            obj_f[i] = oid
+                            mask_f[i] = True
+                            uv_f[U2 * i] = a0s * u0 + a1s * u1 + a2s * u2
+                            uv_f[U2 * i + U1] = a0s * v0 + a1s * v1 + a2s * v2
+                        if want_duv:
+                            for k in range(nn):
+                                i = U4 * (ub + k)
+                                duv_f[i] = dux
+                                duv_f[i + U1] = duy
+                                duv_f[i + U2] = dvx
+                                duv_f[i + U3] = dvy
+                    elif want_duv:
+                        for k in range(nn):
+                            px = pc + k
+                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
+                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
+                            a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                            a2 = 1.0 - a0 - a1
+                            zz = a0 * za + a1 * zb + a2 * zc
+                            i = ub + k
+                            depth_f[i] = depth_from_z(zz, near, far)
+                            tri_f[i] = tid
+                            obj_f[i] = oid
+                            mask_f[i] = True
+                            uu = a0 * u0 + a1 * u1 + a2 * u2
+                            vv = a0 * v0 + a1 * v1 + a2 * v2
+                            uv_f[U2 * i] = uu
+                            uv_f[U2 * i + U1] = vv
+                            i4 = U4 * i
+                            duv_f[i4] = projective_derivative(uu, dnux, ddx, zz)
+                            duv_f[i4 + U1] = projective_derivative(uu, dnuy, ddy, zz)
+                            duv_f[i4 + U2] = projective_derivative(vv, dnvx, ddx, zz)
+                            duv_f[i4 + U3] = projective_derivative(vv, dnvy, ddy, zz)
+                    else:
+                        for k in range(nn):
+                            px = pc + k
+                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
+                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
+                            a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                            a2 = 1.0 - a0 - a1
+                            i = ub + k
+                            depth_f[i] = depth_from_z(a0 * za + a1 * zb + a2 * zc, near, far)
+                            tri_f[i] = tid
+                            obj_f[i] = oid
+                            mask_f[i] = True
+                            uv_f[U2 * i] = a0 * u0 + a1 * u1 + a2 * u2
+                            uv_f[U2 * i + U1] = a0 * v0 + a1 * v1 + a2 * v2
+                    continue
             for c in range(cs, ce + 1):
                 px = c + 0.5
-                # (2) coverage with the top-left rule
                 e0 = s0 * (t0r - d0y * (px - p0x))
-                if not _inside(e0, tl0):
-                    continue
                 e1 = s1 * (t1r - d1y * (px - p1x))
-                if not _inside(e1, tl1):
-                    continue
-                e2 = s2 * (t2r - d2y * (px - p2x))
-                if not _inside(e2, tl2):
-                    continue
                 # (3) screen-space barycentrics alpha'
                 a0s = e0 * inv_area
                 a1s = e1 * inv_area
@@ -177,7 +292,6 @@ def _raster_band(
                 # (4) world-space barycentrics alpha (notes' formula) and depth
                 if persp_t:
                     a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
-                    n_persp += 1
                 else:
                     a0, a1 = a0s, a1s
                 a2 = 1.0 - a0 - a1
@@ -194,6 +308,7 @@ def _raster_band(
                 depth[r, c] = zd
                 tri_out[r, c] = tri_ids[t]
                 obj_out[r, c] = obj_ids[t]
+                mask[r, c] = True
                 if want_extra:
                     zcam[r, c] = zz
                     bary_out[r, c, 0] = a0
@@ -226,10 +341,10 @@ def _raster_band(
     # (writing them up front would write every covered pixel's uv and Jacobian twice)
     for r in range(r_lo, r_hi):
         for c in range(width):
-            covered = tri_out[r, c] >= 0
-            mask[r, c] = covered
-            if covered:
+            if mask[r, c]:
                 continue
+            depth[r, c] = np.inf
+            tri_out[r, c] = -1
             obj_out[r, c] = -1
             uv_out[r, c, 0] = 0.0
             uv_out[r, c, 1] = 0.0
