@@ -7,7 +7,7 @@ import time
 
 from numba import njit
 
-__all__ = ["CHUNK", "n_chunks", "CompileLog", "compile_log"]
+__all__ = ["CHUNK", "KERNEL", "n_chunks", "CompileLog", "compile_log"]
 
 #: Pixels per task of the parallel drivers. Each heavy kernel is a serial loop over a range of
 #: pixels (``_*_rows``, its helpers inlined there) and a parallel driver over ranges of CHUNK:
@@ -24,7 +24,11 @@ CHUNK = 1024
 # nonzero by construction (the rasterizer: non-degenerate triangles, depths past the near plane);
 # (2) a signed array index gets a wrap-around for negative values, which turns consecutive
 # addresses into a gather; unsigned (``np.uint64``) indices into a flat view do not. With both the
-# rasterizer's span loop went from scalar to AVX2 code (benchmarks/bench_spine.py, README).
+# rasterizer's span loop went from scalar to AVX2 code (benchmarks/bench_spine.py, README), and
+# the filters' lookups, whose pixel, texel and channel indices are all unsigned, run 2-4x faster
+# (a gather of texels does not vectorise, but every signed index costs a compare and a select).
+#: The flags of the hot kernels: ``@njit(**KERNEL)`` or ``@njit(parallel=True, **KERNEL)``.
+KERNEL = dict(cache=True, error_model="numpy")
 
 
 @njit(cache=True)

@@ -12,7 +12,7 @@ from numba import njit
 from aliasing.errors import FilterError
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
-__all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "flat_views", "write_pixel", "texel", "texel_flat", "point_setup", "point_lookup", "bilinear_setup", "bilinear_combine", "bilinear_lookup"]
+__all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "flat_views", "write_pixel", "texel", "texel_flat", "point_setup", "point_lookup", "bilinear_setup", "bilinear_weights", "bilinear_combine", "corner_offsets", "bilinear_at", "bilinear_lookup"]
 
 
 
@@ -73,10 +73,12 @@ def shade_fused(body, texture, fragments, idx, image, options, diagnostics) -> b
 
 @njit(cache=True, inline="always")
 def texel(tex, ii, jj, ch, border):
-    """Texel at already-wrapped indices (column ii, row jj); -1 in either means the border colour."""
+    """Texel at already-wrapped indices (column ii, row jj); -1 in either means the border colour.
+    Read with unsigned indices, as every pixel, texel and channel index of the filter kernels
+    (`aliasing.jit`: a signed index costs a wrap-around test for negative values)."""
     if ii < 0 or jj < 0:
         return border[ch]
-    return np.float64(tex[jj, ii, ch])
+    return np.float64(tex[np.uint64(jj), np.uint64(ii), np.uint64(ch)])
 
 
 @njit(cache=True, inline="always")
@@ -90,8 +92,9 @@ def flat_views(uv_image, image):
 @njit(cache=True, inline="always")
 def write_pixel(out, p, acc, nc):
     """out[p] = acc[:nc] (`flat_views`' image); a grey texture (nc = 1) fills every channel."""
+    up = np.uint64(p)
     for ch in range(out.shape[1]):
-        out[p, ch] = acc[ch if ch < nc else 0]
+        out[up, np.uint64(ch)] = acc[np.uint64(ch if ch < nc else 0)]
 
 
 @njit(cache=True, inline="always")
@@ -102,7 +105,7 @@ def texel_flat(buf, base, w, ii, jj, nc, ch, border):
     time making them, 39-70 ms against 22-40 ms for this, paired runs on the 2-core machine)."""
     if ii < 0 or jj < 0:
         return border[ch]
-    return np.float64(buf[base + (jj * w + ii) * nc + ch])
+    return np.float64(buf[np.uint64(base + (jj * w + ii) * nc + ch)])
 
 
 @njit(cache=True, inline="always")
@@ -135,12 +138,38 @@ def bilinear_setup(u, v, w, h, mode):
 
 
 @njit(cache=True, inline="always")
+def bilinear_weights(a, b):
+    """The notes' four weights (1-a)(1-b), a(1-b), (1-a)b, ab of T[i,j], T[i+1,j], T[i,j+1], T[i+1,j+1]."""
+    return (1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b
+
+
+@njit(cache=True, inline="always")
 def bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border):
     """T(u, v) = (1-a)(1-b) T[i,j] + a(1-b) T[i+1,j] + (1-a) b T[i,j+1] + a b T[i+1,j+1]."""
-    return ((1.0 - a) * (1.0 - b) * texel(tex, i0, j0, ch, border)
-            + a * (1.0 - b) * texel(tex, i1, j0, ch, border)
-            + (1.0 - a) * b * texel(tex, i0, j1, ch, border)
-            + a * b * texel(tex, i1, j1, ch, border))
+    w00, w10, w01, w11 = bilinear_weights(a, b)
+    return (w00 * texel(tex, i0, j0, ch, border) + w10 * texel(tex, i1, j0, ch, border)
+            + w01 * texel(tex, i0, j1, ch, border) + w11 * texel(tex, i1, j1, ch, border))
+
+
+@njit(cache=True, inline="always")
+def corner_offsets(base, w, nc, i0, i1, j0, j1):
+    """Unsigned offsets of the four texels (i0, j0), (i1, j0), (i0, j1), (i1, j1) in a level stored
+    row-major from ``buf[base]`` (w texels wide, nc channels), computed once per lookup for all
+    channels; none of the indices may be -1 (the border colour: `texel_flat` reads those)."""
+    unc = np.uint64(nc)
+    ub = np.uint64(base)
+    r0 = j0 * w
+    r1 = j1 * w
+    return (ub + np.uint64(r0 + i0) * unc, ub + np.uint64(r0 + i1) * unc,
+            ub + np.uint64(r1 + i0) * unc, ub + np.uint64(r1 + i1) * unc)
+
+
+@njit(cache=True, inline="always")
+def bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch):
+    """Channel ch of the weighted four texels at `corner_offsets`: the notes' sum, same order."""
+    c = np.uint64(ch)
+    return (w00 * np.float64(buf[o00 + c]) + w10 * np.float64(buf[o10 + c])
+            + w01 * np.float64(buf[o01 + c]) + w11 * np.float64(buf[o11 + c]))
 
 
 @njit(cache=True, inline="always")

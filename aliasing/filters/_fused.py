@@ -12,8 +12,9 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_combine, bilinear_setup, check_inputs, point_setup, texel
-from aliasing.jit import CHUNK, n_chunks
+from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_setup, bilinear_weights, check_inputs, corner_offsets,
+                                      point_setup, texel)
+from aliasing.jit import CHUNK, KERNEL, n_chunks
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
 
@@ -21,31 +22,46 @@ POINT, BILINEAR = 0, 1
 
 
 @njit(cache=True, inline="always")
-def _lookup_into(kind, tex, u, v, mode, border, out, p):
-    """out[p, ch] = the lookup at (u, v) for every channel of ``out`` (a texture with one channel
-    fills them all). Written element by element, not through a view ``out[p]`` per pixel (each
-    view is a reference-counted object: in a micro-benchmark on the loaded 2-core machine the
-    views took up to half the time of random lookups; unloaded the two were within noise)."""
-    nc = tex.shape[2]
+def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
+    """out[p, ch] = the lookup at uv[p] for every channel of ``out`` (a texture with one channel
+    fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1). One loop per filter, the
+    pixel's lookup written into it: as a helper inlined per pixel the same lookup ran 2.7x slower
+    (7.3 against 2.6 ms for a 1024^2 point frame, paired in one process), and so did writing through
+    a view ``out[p]`` per pixel, each view a reference-counted object. Indices are unsigned
+    (`aliasing.jit`)."""
+    h, w, nc = tex.shape
+    n_out = out.shape[1]
+    buf = tex.reshape(-1)
     if kind == POINT:
-        i, j = point_setup(u, v, tex.shape[1], tex.shape[0], mode)
-        for ch in range(nc):
-            out[p, ch] = texel(tex, i, j, ch, border)
+        for k in range(np.uint64(k0), np.uint64(k1)):
+            p = np.uint64(idx[k]) if by_index else k
+            i, j = point_setup(uv[p, 0], uv[p, 1], w, h, mode)
+            for ch in range(nc):
+                out[p, np.uint64(ch)] = texel(tex, i, j, ch, border)
+            for ch in range(nc, n_out):
+                out[p, np.uint64(ch)] = out[p, 0]
     else:
-        i0, i1, j0, j1, a, b = bilinear_setup(u, v, tex.shape[1], tex.shape[0], mode)
-        for ch in range(nc):
-            out[p, ch] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
-    for ch in range(nc, out.shape[1]):
-        out[p, ch] = out[p, 0]
+        for k in range(np.uint64(k0), np.uint64(k1)):
+            p = np.uint64(idx[k]) if by_index else k
+            i0, i1, j0, j1, a, b = bilinear_setup(uv[p, 0], uv[p, 1], w, h, mode)
+            if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
+                for ch in range(nc):
+                    out[p, np.uint64(ch)] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
+            else:  # the same sum, the weights and texel offsets computed once for all channels
+                w00, w10, w01, w11 = bilinear_weights(a, b)
+                o00, o10, o01, o11 = corner_offsets(0, w, nc, i0, i1, j0, j1)
+                for ch in range(nc):
+                    out[p, np.uint64(ch)] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
+            for ch in range(nc, n_out):
+                out[p, np.uint64(ch)] = out[p, 0]
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _points_rows(k0, k1, kind, tex, mode, border, uv, out):
-    for k in range(k0, k1):
-        _lookup_into(kind, tex, uv[k, 0], uv[k, 1], mode, border, out, k)
+    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _points(kind, tex, mode, border, uv, out):
     """out[k] = the lookup at uv[k]: the public ``sample``, the same inlined lookup as `_pixels`
     without the pixel index array (random lookups were measured 10-15% slower through it)."""
@@ -54,18 +70,14 @@ def _points(kind, tex, mode, border, uv, out):
         _points_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv, out)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image):
     # flat (H W, C) views, made once per range: a pixel's row and column would cost an integer
     # division per lookup
-    uv = uv_image.reshape(-1, 2)
-    out = image.reshape(-1, image.shape[2])
-    for k in range(k0, k1):
-        p = idx[k]
-        _lookup_into(kind, tex, uv[p, 0], uv[p, 1], mode, border, out, p)
+    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, image.shape[2]), idx, k0, k1, True)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _pixels(kind, tex, mode, border, uv_image, idx, image):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
@@ -74,7 +86,7 @@ def _pixels(kind, tex, mode, border, uv_image, idx, image):
 
 def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
     """Colours (N, C) float64 of ``texture`` at uv (N, 2) by the footprint-free filter ``kind``:
-    the renderer's lookup (`_lookup_into`, inlined in both loops)."""
+    the renderer's lookup (`_lookup_range`, inlined in both loops)."""
     uv, _ = check_inputs(texture, uv, jacobian, footprint=False)
     n = len(uv)
     out = np.empty((n, texture.channels))

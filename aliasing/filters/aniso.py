@@ -29,21 +29,21 @@ from numba import njit, prange
 from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import FootprintShape, UNIT_SQUARE, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.jit import CHUNK, n_chunks
-from aliasing.filters._mip import blend_two, levels_read, linear_levels, top_level
+from aliasing.jit import CHUNK, KERNEL, n_chunks
+from aliasing.filters._mip import level_channel, level_setup, levels_read, linear_levels, top_level
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, probe_offset, probe_setup
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample", "shade_pixels", "probe_setup", "probe_offset", "DESCRIPTOR"]
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
     """lambda, probe count and anisotropy for flat pixel indices straight from the (H, W, 2, 2)
     Jacobian buffer, scaled by (jw, jh) to texels per pixel on the fly."""
     flat = duv.reshape(-1, 2, 2)
     for k in prange(idx.shape[0]):
-        p = idx[k]
+        p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         n, pmax, pmin, _, _ = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         lam_out[k] = min(lambda_of(pmax / n, bias, min_lod, max_lod), q)
@@ -51,14 +51,15 @@ def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, la
         ratio_out[k] = pmax / pmin if pmin > 0.0 else (math.inf if pmax > 0.0 else 1.0)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
     flat = duv.reshape(-1, 2, 2)
     uv, out, px = flat_views(uv_image, image)
     first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
-    probe = np.zeros(4)
-    for k in range(k0, k1):
-        p_ = idx[k]
+    # unsigned indices; each probe's trilinear lookup (`aliasing.filters._mip.blend_two`'s sum)
+    # set up once for all channels and its values used in place (`level_channel`)
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        p_ = np.uint64(idx[k])
         for ch in range(nc):
             px[ch] = 0.0
         j00, j01, j10, j11 = texel_jacobian(flat[p_, 0, 0], flat[p_, 0, 1], flat[p_, 1, 0], flat[p_, 1, 1], jw, jh)
@@ -68,21 +69,24 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
         v0 = uv[p_, 1]
         for p in range(n):
             t = probe_offset(p, n)
+            u = u0 + t * ax / w0
+            v = v0 + t * ay / h0
+            base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, d1, u, v, mode, 1.0 - f)
+            base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)
             for ch in range(nc):
-                probe[ch] = 0.0
-            blend_two(buf, off, widths, heights, nc, d1, d2, f, u0 + t * ax / w0, v0 + t * ay / h0, mode, border, probe)
-            if p == 0:
-                for ch in range(nc):
-                    first[ch] = probe[ch]
-            # mean accumulated relative to the first probe: exact for a constant texture
-            for ch in range(nc):
-                px[ch] += (probe[ch] - first[ch]) / n
+                val = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
+                if f > 0.0:
+                    val += level_channel(buf, base2, w2, nc, i02, i12, j02, j12, x00, x10, x01, x11, ch, border)
+                if p == 0:
+                    first[ch] = val
+                # mean accumulated relative to the first probe: exact for a constant texture
+                px[ch] += (val - first[ch]) / n
         for ch in range(nc):
             px[ch] += first[ch]
         write_pixel(out, p_, px, nc)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _aniso_kernel(buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):

@@ -32,7 +32,7 @@ from numba import njit, prange
 
 from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.jit import CHUNK, n_chunks
+from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import bilinear_in_level, level_view
 from aliasing.filters.options import FilterOptions
 from aliasing.footprint import FootprintShape, texel_jacobian
@@ -104,7 +104,7 @@ def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
     return ss, tt, A, B, C, s0, s1, t0, t1
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight, tmp, ref):
     """EWA in one level, added to acc with ``weight``; returns the number of texels read. ``tmp``
     and ``ref`` are 4-channel scratch arrays (the caller's, reused across pixels)."""
@@ -144,7 +144,7 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     return count
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
               border, image, lam_out, ratio_out, texels_out):
     width = image.shape[1]
@@ -187,7 +187,7 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
             px[ch] = px[0]  # grey textures fill every channel
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border,
                 image, lam_out, ratio_out, texels_out):
     n = idx.shape[0]
@@ -196,7 +196,7 @@ def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw,
                   bias, min_lod, max_lod, mode, border, image, lam_out, ratio_out, texels_out)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, out):
     """Per pixel the minor axis length in (s, t) units, at least major / max_aniso: what sets the
     coarsest level a frame can ask for."""

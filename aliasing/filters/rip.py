@@ -33,21 +33,21 @@ from numba import njit, prange
 from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.jit import CHUNK, n_chunks
-from aliasing.filters._mip import bilinear_in_level, levels_read, linear_levels, top_level
+from aliasing.jit import CHUNK, KERNEL, n_chunks
+from aliasing.filters._mip import level_channel, level_setup, levels_read, linear_levels, top_level
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample", "shade_pixels", "rip_lods", "DESCRIPTOR"]
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _rip_lods(duv, idx, jw, jh, bias, min_lod, max_lod, qu, qv, out):
     """(lambda_u, lambda_v) for flat pixel indices straight from the (H, W, 2, 2) Jacobian buffer,
     scaled by (jw, jh) to texels per pixel on the fly."""
     flat = duv.reshape(-1, 2, 2)
     for k in prange(idx.shape[0]):
-        p = idx[k]
+        p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         ru, rv = box_extents(j00, j01, j10, j11)
         out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
@@ -64,11 +64,13 @@ def rip_lods(texture, jacobian, options) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _rip_rows(k0, k1, buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image):
     uv, out, px = flat_views(uv_image, image)
-    for k in range(k0, k1):
-        p = idx[k]
+    # unsigned indices; each of the (up to) four levels set up once for all channels and its
+    # values added in place (`aliasing.filters._mip.level_channel`)
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        p = np.uint64(idx[k])
         u = uv[p, 0]
         v = uv[p, 1]
         for ch in range(nc):
@@ -85,11 +87,13 @@ def _rip_rows(k0, k1, buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, 
                 if wj == 0.0:
                     continue
                 j = j0 if b == 0 else j1
-                bilinear_in_level(buf, off, widths, heights, nc, i * nj + j, u, v, mode, border, px, wi * wj)
+                base, w, ti0, ti1, tj0, tj1, w00, w10, w01, w11 = level_setup(off, widths, heights, i * nj + j, u, v, mode, wi * wj)
+                for ch in range(nc):
+                    px[ch] += level_channel(buf, base, w, nc, ti0, ti1, tj0, tj1, w00, w10, w01, w11, ch, border)
         write_pixel(out, p, px, nc)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _rip_kernel(buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):

@@ -31,7 +31,7 @@ from numba import njit, prange
 from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
 from aliasing.footprint import box_extents, texel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.jit import CHUNK, n_chunks
+from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.texture.sat import SummedAreaTable
 from aliasing.texture.wrap import BORDER, CLAMP
 
@@ -126,15 +126,15 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
             + bx0 * by0 * c00 + bx1 * by0 * c10 + bx0 * by1 * c01 + bx1 * by1 * c11)
 
 
-@njit(cache=True)
+@njit(**KERNEL)
 def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
     """Pixels idx[k0:k1] of ``image`` (H, W, C'), uv and the uv Jacobian read in place from the
     (H, W, 2) and (H, W, 2, 2) buffers, the Jacobian scaled by (jw, jh) to texels per pixel."""
     flat = duv.reshape(-1, 2, 2)
     periodic = mode != CLAMP and mode != BORDER
     uv, out, px = flat_views(uv_image, image)
-    for k in range(k0, k1):
-        p = idx[k]
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        p = np.uint64(idx[k])  # unsigned (`aliasing.jit`)
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         # the rectangle in the table's texel units (the base level's, scaled to the period)
         cx = uv[p, 0] * w0
@@ -154,7 +154,7 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
         write_pixel(out, p, px, nc)
 
 
-@njit(cache=True, parallel=True)
+@njit(parallel=True, **KERNEL)
 def _sat_kernel(t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):

@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.camera import depth_from_z
+from aliasing.jit import KERNEL
 from aliasing.raster.interpolate import perspective_barycentrics, projective_derivative
 
 __all__ = ["raster_kernel", "BAND_ROWS"]
@@ -80,7 +81,7 @@ def _depth_at(px, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, z
     return a0 * za + a1 * zb + (1.0 - a0 - a1) * zc
 
 
-@njit(cache=True, error_model="numpy")  # no zero-division branches: `aliasing.jit`
+@njit(**KERNEL)  # no zero-division branches (`aliasing.jit`)
 def _raster_band(
     band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
     persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
