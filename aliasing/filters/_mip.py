@@ -8,48 +8,22 @@ from functools import partial
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import (bilinear_at, bilinear_setup, bilinear_weights, corner_offsets, flat_views, sample_on_row,
-                                      shade_fused, texel_flat, write_pixel)
+from aliasing.filters._common import bilinear_at, bilinear_setup, bilinear_weights, corner_offsets, sample_on_row, shade_fused, texel_flat
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.footprint import texel_jacobian
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "level_setup", "level_channel", "bilinear_in_level", "blend_two", "linear_levels", "nearest_level", "top_level", "levels_read"]
+__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
 
 @njit(cache=True, inline="always")
 def level_view(buf, off, widths, heights, nc, k):
     """Level k of a packed pyramid as an (h, w, C) array view (once per level and pixel: EWA's
-    texel loop; per lookup, `bilinear_in_level` indexes the flat buffer instead)."""
+    texel loop; per lookup, `level_channel` indexes the flat buffer instead)."""
     h = heights[k]
     w = widths[k]
     return buf[off[k] : off[k] + h * w * nc].reshape((h, w, nc))
-
-
-@njit(cache=True, inline="always")
-def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
-    """out[:nc] += weight * the bilinear lookup at (u, v) in level k of a packed pyramid, read by
-    index (`aliasing.filters._common.texel_flat`). The notes' four weights are multiplied by
-    ``weight`` once for all channels: the same products as `bilinear_combine` when weight = 1,
-    and measured faster than scaling each channel's sum (and than returning the channels as
-    scalars, which numba compiled to slower code: 39-70 ms vs 22-40 ms for a trilinear frame)."""
-    w = widths[k]
-    i0, i1, j0, j1, a, b = bilinear_setup(u, v, w, heights[k], mode)
-    base = off[k]
-    w00, w10, w01, w11 = bilinear_weights(a, b)
-    w00 *= weight
-    w10 *= weight
-    w01 *= weight
-    w11 *= weight
-    if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
-        for ch in range(nc):
-            out[ch] += (w00 * texel_flat(buf, base, w, i0, j0, nc, ch, border) + w10 * texel_flat(buf, base, w, i1, j0, nc, ch, border)
-                        + w01 * texel_flat(buf, base, w, i0, j1, nc, ch, border) + w11 * texel_flat(buf, base, w, i1, j1, nc, ch, border))
-    else:
-        o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
-        for ch in range(nc):
-            out[ch] += bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
 
 
 @njit(cache=True, inline="always")
@@ -65,14 +39,24 @@ def level_setup(off, widths, heights, k, u, v, mode, weight):
 
 @njit(cache=True, inline="always")
 def level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border):
-    """Channel ch of a `level_setup` lookup: the same sum as `bilinear_in_level`, returned rather
-    than added into an array (a loop that writes each pixel from these values straight into the
-    image was measured 2x faster than one accumulating through `bilinear_in_level`, paired runs)."""
+    """Channel ch of a `level_setup` lookup, the notes' sum read by index (`texel_flat`; corner
+    offsets once per lookup where no texel is the border). Returned rather than added into an
+    array: a loop writing each pixel from these values straight into the image was measured 2x
+    faster (mip_nearest, paired runs) than one whose inlined helper added into a scratch array."""
     if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
         return (w00 * texel_flat(buf, base, w, i0, j0, nc, ch, border) + w10 * texel_flat(buf, base, w, i1, j0, nc, ch, border)
                 + w01 * texel_flat(buf, base, w, i0, j1, nc, ch, border) + w11 * texel_flat(buf, base, w, i1, j1, nc, ch, border))
     o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
     return bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
+
+
+@njit(cache=True, inline="always")
+def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
+    """out[:nc] += weight * the bilinear lookup at (u, v) in level k of a packed pyramid (EWA's
+    fallbacks; the per-pixel loops use `level_setup` and `level_channel` directly)."""
+    base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, k, u, v, mode, weight)
+    for ch in range(nc):
+        out[ch] += level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
 
 
 @njit(cache=True, inline="always")
@@ -94,15 +78,6 @@ def linear_levels(lam, q):
     if d1 >= q:
         return q, q, 0.0
     return d1, d1 + 1, lam - fl
-
-
-@njit(cache=True, inline="always")
-def blend_two(buf, off, widths, heights, nc, d1, d2, f, u, v, mode, border, out):
-    """out[:nc] += (1 - f) level d1 + f level d2 at (u, v) (d2 is not read when f = 0): the
-    trilinear lookup for levels from `linear_levels`."""
-    bilinear_in_level(buf, off, widths, heights, nc, d1, u, v, mode, border, out, 1.0 - f)
-    if f > 0.0:
-        bilinear_in_level(buf, off, widths, heights, nc, d2, u, v, mode, border, out, f)
 
 
 @njit(parallel=True, **KERNEL)
@@ -139,7 +114,7 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
             u = uv[p, 0]
             v = uv[p, 1]
             d1, d2, f = linear_levels(lam[k], q)
-            # (1 - f) level d1 + f level d2, d2 not read when f = 0 (`blend_two`'s sum)
+            # the trilinear blend (1 - f) level d1 + f level d2, d2 not read when f = 0
             base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, d1, u, v, mode, 1.0 - f)
             if f > 0.0:
                 base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)

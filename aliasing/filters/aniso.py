@@ -56,8 +56,8 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
     flat = duv.reshape(-1, 2, 2)
     uv, out, px = flat_views(uv_image, image)
     first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
-    # unsigned indices; each probe's trilinear lookup (`aliasing.filters._mip.blend_two`'s sum)
-    # set up once for all channels and its values used in place (`level_channel`)
+    # unsigned indices; each probe's trilinear lookup, (1 - f) level d1 + f level d2 (d2 not read
+    # when f = 0), set up once for all channels and its values used in place (`level_channel`)
     for k in range(np.uint64(k0), np.uint64(k1)):
         p_ = np.uint64(idx[k])
         for ch in range(nc):
