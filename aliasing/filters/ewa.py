@@ -113,13 +113,19 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     tex = level_view(buf, off, widths, heights, nc, lev)
     ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h)
     floor_w = math.exp(-ALPHA)
-    for ch in range(4):
-        tmp[ch] = 0.0
     # weighted mean accumulated relative to the texel nearest the centre: exact for a constant texture
     ri = wrap_index(np.int64(math.floor(ss + 0.5)), w, mode)
     rj = wrap_index(np.int64(math.floor(tt + 0.5)), h, mode)
     for ch in range(nc):
         ref[ch] = texel(tex, ri, rj, ch, border)
+    r0, r1, r2_, r3 = ref[0], ref[1], ref[2], ref[3]
+    # one scalar sum per channel (at most four), kept in registers across the texel loop: summed
+    # into the scratch array the sums went through memory at every texel (each store may alias
+    # the texture for the compiler); the same operations in the same order
+    s0_ = 0.0
+    s1_ = 0.0
+    s2_ = 0.0
+    s3_ = 0.0
     sum_w = 0.0
     count = 0
     for it in range(t0, t1 + 1):
@@ -131,10 +137,19 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
             if r2 < 1.0:
                 wgt = math.exp(-ALPHA * r2) - floor_w
                 ii = wrap_index(i_s, w, mode)
-                for ch in range(nc):
-                    tmp[ch] += wgt * (texel(tex, ii, jj, ch, border) - ref[ch])
+                s0_ += wgt * (texel(tex, ii, jj, 0, border) - r0)
+                if nc > 1:
+                    s1_ += wgt * (texel(tex, ii, jj, 1, border) - r1)
+                    if nc > 2:
+                        s2_ += wgt * (texel(tex, ii, jj, 2, border) - r2_)
+                        if nc > 3:
+                            s3_ += wgt * (texel(tex, ii, jj, 3, border) - r3)
                 sum_w += wgt
                 count += 1
+    tmp[0] = s0_
+    tmp[1] = s1_
+    tmp[2] = s2_
+    tmp[3] = s3_
     if sum_w > 0.0:
         for ch in range(nc):
             acc[ch] += weight * (ref[ch] + tmp[ch] / sum_w)
