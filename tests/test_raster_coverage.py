@@ -185,6 +185,8 @@ def test_z_buffer_keeps_the_nearer_triangle_and_far_plane_discards():
 
 def _frames_equal(a, b):
     for name in ("mask", "depth", "triangle_id", "object_id", "uv", "duv"):
+        if getattr(a, name) is None and getattr(b, name) is None:
+            continue
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
 
@@ -194,7 +196,8 @@ def test_span_path_equals_the_per_pixel_path(seed, interpolation):
     """Without a depth test and without extras the kernel writes each row's exact span without a
     per-pixel branch; with them it tests every pixel. On scenes where no fragments overlap
     (random perspective quads, a 64-triangle fan, a floor crossing the far plane, where spans
-    end at the far test) both give the same frame, bit for bit."""
+    end at the far test), perspective and orthographic, with and without the Jacobian, both give
+    the same frame bit for bit and the same counters."""
     rng = np.random.default_rng(seed)
     cam = Camera(width=97, height=61, fov_y=60, near=0.05, far=6.0)
     z = rng.uniform(0.1, 9.0, 4)  # some vertices beyond the far plane
@@ -206,10 +209,16 @@ def test_span_path_equals_the_per_pixel_path(seed, interpolation):
     ring = np.column_stack([0.4 * np.cos(a), 0.3 * np.sin(a), rng.uniform(1.0, 3.0, k)])
     fan = Mesh(cam.to_world(np.vstack([[0.0, 0.0, 2.0], ring])), rng.random((k + 1, 2)),
                [[0, 1 + i, 1 + (i + 1) % k] for i in range(k)])
-    floor = Mesh(cam.to_world(np.array([[-3.0, -0.5, 0.2], [3.0, -0.5, 0.2], [3.0, -0.5, 12.0], [-3.0, -0.5, 12.0]])),
+    floor = Mesh(cam.to_world(np.array([[-3.0, -1.2, 0.2], [3.0, -1.2, 0.2], [3.0, 0.6, 12.0], [-3.0, 0.6, 12.0]])),  # rising: seen by both cameras
                  np.array([[0.0, 0.0], [4.0, 0.0], [4.0, 9.0], [0.0, 9.0]]), [[0, 1, 2], [0, 2, 3]])
-    for mesh in (quad, fan, floor):
-        checked = rasterize(mesh, cam, interpolation, depth_test=True, extras=True)
-        span = rasterize(mesh, cam, interpolation, depth_test=False, extras=False)
-        assert span.mask.any()
-        _frames_equal(checked, span)
+    ortho = Camera(width=97, height=61, near=0.05, far=6.0, projection="orthographic", ortho_height=3.0)
+    for camera in (cam, ortho):
+        assert rasterize(fan, camera).mask.any() and rasterize(floor, camera).mask.any()
+        for mesh in (quad, fan, floor):
+            for jacobian in (True, False):
+                c_checked, c_span = {}, {}
+                checked = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=True, extras=True, counters=c_checked)
+                span = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=False, extras=False, counters=c_span)
+                _frames_equal(checked, span)
+                assert c_span["pixels_written"] == c_checked["pixels_written"] == span.mask.sum()
+                assert c_span["perspective_pixels"] == c_checked["perspective_pixels"]

@@ -69,16 +69,16 @@ def _covers(px, s0, t0r, d0y, p0x, tl0, s1, t1r, d1y, p1x, tl1, s2, t2r, d2y, p2
 
 
 @njit(cache=True, inline="always")
-def _depth_at(px, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc):
-    """Camera-space depth of the fragment at pixel centre column px of the row, computed as the
-    pixel loop computes it."""
+def _bary_at(px, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc):
+    """Screen barycentrics (alpha'0, alpha'1) and perspective-correct ones (alpha0, alpha1) at
+    pixel centre column px of the row, as the per-pixel loop computes them."""
     a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
     a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
     if persp_t:
         a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
     else:
         a0, a1 = a0s, a1s
-    return a0 * za + a1 * zb + (1.0 - a0 - a1) * zc
+    return a0s, a1s, a0, a1
 
 
 @njit(**KERNEL)  # no zero-division branches (`aliasing.jit`)
@@ -208,10 +208,12 @@ def _raster_band(
             # more than rounding (depth is monotone along a row of a triangle; the computed z'
             # is within a few ulps of it) has every pixel nearer: it is written without a branch
             if not depth_test and not want_extra:
-                za0 = _depth_at(cs + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
-                za1 = _depth_at(ce + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                _, _, b0, b1 = _bary_at(cs + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                _, _, c0_, c1_ = _bary_at(ce + 0.5, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                zd0 = depth_from_z(b0 * za + b1 * zb + (1.0 - b0 - b1) * zc, near, far)
+                zd1 = depth_from_z(c0_ * za + c1_ * zb + (1.0 - c0_ - c1_) * zc, near, far)
                 margin = 1e-9 * (near + 2.0 * far)
-                if max(depth_from_z(za0, near, far), depth_from_z(za1, near, far)) <= far - margin:
+                if max(zd0, zd1) <= far - margin:
                     n_written += n_span
                     tid = tri_ids[t]
                     oid = obj_ids[t]
@@ -220,37 +222,10 @@ def _raster_band(
                     ub = np.uint64(r * width + cs)
                     pc = cs + 0.5
                     nn = np.uint64(n_span)
-                    if affine or not persp_t:
+                    screen_uv = affine or not persp_t
+                    if want_duv and not screen_uv:
                         for k in range(nn):
-                            px = pc + k
-                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
-                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
-                            a2s = 1.0 - a0s - a1s
-                            if persp_t:
-                                a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
-                            else:
-                                a0, a1 = a0s, a1s
-                            a2 = 1.0 - a0 - a1
-                            i = ub + k
-                            depth_f[i] = depth_from_z(a0 * za + a1 * zb + a2 * zc, near, far)
-                            tri_f[i] = tid
-                            obj_f[i] = oid
-                            mask_f[i] = True
-                            uv_f[U2 * i] = a0s * u0 + a1s * u1 + a2s * u2
-                            uv_f[U2 * i + U1] = a0s * v0 + a1s * v1 + a2s * v2
-                        if want_duv:
-                            for k in range(nn):
-                                i = U4 * (ub + k)
-                                duv_f[i] = dux
-                                duv_f[i + U1] = duy
-                                duv_f[i + U2] = dvx
-                                duv_f[i + U3] = dvy
-                    elif want_duv:
-                        for k in range(nn):
-                            px = pc + k
-                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
-                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
-                            a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                            a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, True, za, zb, zc)
                             a2 = 1.0 - a0 - a1
                             zz = a0 * za + a1 * zb + a2 * zc
                             i = ub + k
@@ -269,18 +244,27 @@ def _raster_band(
                             duv_f[i4 + U3] = projective_derivative(vv, dnvy, ddy, zz)
                     else:
                         for k in range(nn):
-                            px = pc + k
-                            a0s = (s0 * (t0r - d0y * (px - p0x))) * inv_area
-                            a1s = (s1 * (t1r - d1y * (px - p1x))) * inv_area
-                            a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
+                            a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
                             a2 = 1.0 - a0 - a1
                             i = ub + k
                             depth_f[i] = depth_from_z(a0 * za + a1 * zb + a2 * zc, near, far)
                             tri_f[i] = tid
                             obj_f[i] = oid
                             mask_f[i] = True
-                            uv_f[U2 * i] = a0 * u0 + a1 * u1 + a2 * u2
-                            uv_f[U2 * i + U1] = a0 * v0 + a1 * v1 + a2 * v2
+                            # uv from the screen barycentrics (affine, or constant depth) or the
+                            # perspective-correct ones
+                            w0 = a0s if screen_uv else a0
+                            w1 = a1s if screen_uv else a1
+                            w2 = (1.0 - a0s - a1s) if screen_uv else a2
+                            uv_f[U2 * i] = w0 * u0 + w1 * u1 + w2 * u2
+                            uv_f[U2 * i + U1] = w0 * v0 + w1 * v1 + w2 * v2
+                        if want_duv:  # (screen_uv here) the Jacobian is constant over the triangle
+                            for k in range(nn):
+                                i = U4 * (ub + k)
+                                duv_f[i] = dux
+                                duv_f[i + U1] = duy
+                                duv_f[i + U2] = dvx
+                                duv_f[i + U3] = dvy
                     continue
             for c in range(cs, ce + 1):
                 px = c + 0.5
