@@ -137,3 +137,17 @@ def test_bad_filter_inputs():
         get_filter("bilinear")(tex, [[np.nan, 0.0]], None)
     with pytest.raises(FilterError, match="unknown option 'lod_bais'.*did you mean 'lod_bias'"):
         FilterOptions.from_mapping({"lod_bais": 1})
+
+
+@pytest.mark.parametrize("name", ["point", "bilinear", "trilinear", "sat", "ewa"])
+def test_uv_beyond_the_last_sub_texel_position_is_refused(name):
+    """At 2^51 texels a coordinate has no fraction left: sat's box there had zero area and, with
+    the kernels' numpy error model, a pixel would have been 0/0 = NaN. Refused by name instead;
+    just inside the bound the lookup stays finite."""
+    from aliasing.texture import checkerboard
+
+    tex = checkerboard(1024, 8)
+    jac = np.eye(2)[None] * 2.0
+    with pytest.raises(FilterError, match=r"uv holds coordinates beyond \+-2.2e\+12 \(2\^51 texels"):
+        get_filter(name)(tex, [[1e13, 0.25]], jac)
+    assert np.isfinite(get_filter(name)(tex, [[2.0**51 / 1024 / 2, 0.25]], jac)).all()

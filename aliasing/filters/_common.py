@@ -12,6 +12,9 @@ from numba import njit
 from aliasing.errors import FilterError
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
+#: Largest |texel coordinate| a lookup accepts: 2^51, where a double still resolves half a texel.
+MAX_TEXEL_COORD = float(2**51)
+
 __all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "flat_views", "write_pixel", "texel", "texel_flat", "point_setup", "point_lookup", "bilinear_setup", "bilinear_weights", "bilinear_combine", "corner_offsets", "bilinear_at", "bilinear_lookup"]
 
 
@@ -25,6 +28,12 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise FilterError(f"uv must have shape (N, 2), got {uv.shape}")
+    if len(uv) and np.isfinite(uv).all() and np.abs(uv).max() * max(texture.width, texture.height) >= MAX_TEXEL_COORD:
+        # beyond 2^51 texels a texel coordinate has no fraction left (a footprint's box there has
+        # zero area: 0/0 in the kernels, which do not test their divisors)
+        raise FilterError(f"uv holds coordinates beyond +-{MAX_TEXEL_COORD / max(texture.width, texture.height):.3g} "
+                          f"(2^51 texels of this {texture.width} x {texture.height} texture), where no sub-texel position is left; "
+                          "reduce them by whole periods (the wrap mode repeats the texture) or clamp them")
     if jacobian is None:
         if not footprint:
             if not np.isfinite(uv).all():
