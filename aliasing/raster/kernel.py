@@ -371,4 +371,6 @@ def raster_kernel(
     for band in prange(n_bands):
         # the band's body is a serial function, the pattern `aliasing.jit` describes (the parfor
         # passes then see a small loop; the per-pixel speed was measured the same either way)
-        _raster_band(band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra, persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts)
+        # (band as int64: numba's parallel lowering otherwise compiles the band a second time for
+        # an unsigned index, doubling the first run's compile of the largest kernel)
+        _raster_band(np.int64(band), sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra, persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts)
