@@ -21,11 +21,12 @@ CHUNK = 1024
 # floating-point division tests its divisor and raises ZeroDivisionError, a branch per division;
 # ``error_model="numpy"`` drops the test (IEEE division: the same quotient for every nonzero
 # divisor, inf or nan instead of the exception), so the hot kernels use it where each divisor is
-# nonzero by construction (the rasterizer: non-degenerate triangles, depths past the near plane);
+# nonzero by construction (the rasterizer: non-degenerate triangles, depths past the near plane;
+# the lookups: input that could make one zero, uv beyond 2^51 texels, is refused at the edge);
 # (2) a signed array index gets a wrap-around for negative values, which turns consecutive
 # addresses into a gather; unsigned (``np.uint64``) indices into a flat view do not. With both the
 # rasterizer's span loop went from scalar to AVX2 code (benchmarks/bench_spine.py, README), and
-# the filters' lookups, whose pixel, texel and channel indices are all unsigned, run 2-4x faster
+# the filters' lookups, whose pixel, texel and channel indices are all unsigned, shade 1.4-2.3x faster
 # (a gather of texels does not vectorise, but every signed index costs a compare and a select).
 #: The flags of the hot kernels: ``@njit(**KERNEL)`` or ``@njit(parallel=True, **KERNEL)``.
 KERNEL = dict(cache=True, error_model="numpy")
