@@ -47,7 +47,9 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
             if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = bilinear_combine(tex, i0, i1, j0, j1, a, b, ch, border)
-            else:  # the same sum, the weights and texel offsets computed once for all channels
+            else:  # the same sum, the weights and texel offsets computed once for all channels (through
+                # `_mip.level_channel`, which recomputes them per channel, bilinear frames and random
+                # lookups measured 6-10% slower, paired)
                 w00, w10, w01, w11 = bilinear_weights(a, b)
                 o00, o10, o01, o11 = corner_offsets(0, w, nc, i0, i1, j0, j1)
                 for ch in range(nc):

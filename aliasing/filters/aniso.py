@@ -72,6 +72,7 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
             u = u0 + t * ax / w0
             v = v0 + t * ay / h0
             base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, d1, u, v, mode, 1.0 - f)
+            # level d2 set up even where f = 0 and it is not read: a branch around it measured 6-7% slower
             base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)
             for ch in range(nc):
                 val = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
