@@ -225,3 +225,49 @@ def test_fused_render_pass_equals_the_public_filter(rng, name, channels, wrap):
         assert d_fused.keys() == d_ref.keys()
         for key in d_ref:
             np.testing.assert_array_equal(d_fused[key], d_ref[key])
+
+
+def _box_oracle(tex, x0, x1, y0, y1):
+    """The mean of the box-reconstructed texture over [x0, x1] x [y0, y1] (texel units), by
+    brute force: each unwrapped texel cell's overlap with the rectangle, the cell's texel by the
+    wrap mode's rule (`aliasing.texture.wrap.wrap_index`), the border colour outside a bordered
+    texture."""
+    from aliasing.texture.wrap import wrap_index
+
+    lin = np.concatenate([tex.linear, tex.border_linear[None, None, :]], axis=None).reshape(-1, tex.channels)
+    code = tex.wrap_code
+
+    def axis(lo, hi, n):
+        cells = np.arange(np.floor(lo), np.ceil(hi), dtype=np.int64)
+        length = np.minimum(cells + 1, hi) - np.maximum(cells, lo)
+        return np.array([wrap_index(int(c), n, code) for c in cells]), length
+
+    ix, lx = axis(x0, x1, tex.width)
+    iy, ly = axis(y0, y1, tex.height)
+    flat = np.where((iy[:, None] < 0) | (ix[None, :] < 0), tex.width * tex.height, iy[:, None] * tex.width + ix[None, :])
+    return np.einsum("y,x,yxc->c", ly, lx, lin[flat]) / ((x1 - x0) * (y1 - y0))
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
+def test_sat_is_the_exact_box_mean_inside_and_across_periods(rng, wrap):
+    """sat gives the box mean over the footprint's bounding rectangle, against brute force, for
+    rectangles inside one period (the kernel's four-value path), across a period's edge or the
+    texture's, several periods wide, and wholly outside (the general paths). A diagonal Jacobian
+    diag(2 e_u, 2 e_v) gives half-extents e_u, e_v. Tolerance: the table's values are at most
+    W H max|T| = 35 and each box is a few dozen float64 operations on them, relative error
+    < 100 * 2^-53 * 35 / area <= 4e-13 for areas >= 1 (the boxes here)."""
+    tex = Texture(rng.random((5, 7, 3)), wrap=wrap, **({"border": (0.2, 0.4, 0.6)} if wrap == "border" else {}))
+    # (u, v, half-extents in uv)
+    boxes = [(0.31, 0.52, 0.12, 0.2), (0.5, 0.5, 0.45, 0.45),     # inside one period
+             (0.97, 0.40, 0.1, 0.15), (0.5, 0.05, 0.2, 0.2),       # across an edge
+             (0.5, 0.5, 4.3, 0.3), (3.7, -2.2, 1.4, 6.8),          # several periods
+             (-1.6, 2.3, 0.3, 0.4)]                                # outside
+    uv = np.array([(u, v) for u, v, _, _ in boxes])
+    half = np.array([(eu, ev) for _, _, eu, ev in boxes])
+    jac = np.zeros((len(boxes), 2, 2))
+    jac[:, 0, 0] = 2 * half[:, 0] * tex.width
+    jac[:, 1, 1] = 2 * half[:, 1] * tex.height
+    got = get_filter("sat")(tex, uv, jac)
+    for k, (u, v, eu, ev) in enumerate(boxes):
+        cx, cy, ex, ey = u * tex.width, v * tex.height, eu * tex.width, ev * tex.height
+        np.testing.assert_allclose(got[k], _box_oracle(tex, cx - ex, cx + ex, cy - ey, cy + ey), rtol=0, atol=4e-13, err_msg=f"box {k}")

@@ -14,7 +14,10 @@ with F from the summed-area table by bilinear interpolation (the table holds T -
 added back: a constant texture then stays exactly constant). Wrap modes: repeat (and mirror, with
 the table of the mirrored 2W x 2H period) use F(x, y) = a b S + a R(y') + b C(x') + F(x', y') for
 x = a W + x', y = b H + y'; clamp and border split each axis into the parts below, inside and above
-the texture (edge texels or the border colour outside). Storage: one level, in float64 (counted).
+the texture (edge texels or the border colour outside). A rectangle inside one period (inside the
+texture, for clamp and border), the common case, is the four values of F alone, their interpolation
+set up once for all channels: every other term is an exact zero there, so the same bits. Storage:
+one level, in float64 (counted).
 
 References
 ----------
@@ -51,6 +54,40 @@ def _f_in(t, x, y, ch):
     b = y - j
     return ((1 - a) * (1 - b) * t[j, i, ch] + a * (1 - b) * t[j, i + 1, ch]
             + (1 - a) * b * t[j + 1, i, ch] + a * b * t[j + 1, i + 1, ch])
+
+
+@njit(cache=True, inline="always")
+def _f_axis(x, n):
+    """`_f_in`'s interpolation setup along one axis of n texels: (cell, weight of the next entry)."""
+    x = min(max(x, 0.0), float(n))
+    i = min(np.int64(math.floor(x)), n - 1)
+    return i, x - i
+
+
+@njit(cache=True, inline="always")
+def _f_at(tf, row, nc, i, a, j, b, ch):
+    """`_f_in` from its two axis setups, on the flat table ``tf`` (``row`` entries per table row):
+    the same products in the same order, so the same bits."""
+    e = (np.uint64(j) * np.uint64(row) + np.uint64(i)) * np.uint64(nc) + np.uint64(ch)
+    r = np.uint64(row) * np.uint64(nc)
+    c = np.uint64(nc)
+    return ((1 - a) * (1 - b) * tf[e] + a * (1 - b) * tf[e + c]
+            + (1 - a) * b * tf[e + r] + a * b * tf[e + r + c])
+
+
+@njit(cache=True, inline="always")
+def _within(x0, x1, n, periodic):
+    """The rectangle's side [x0, x1] moved into [0, n] by whole periods (periodic), or as it is
+    (clamp, border), and whether it lies there: then every other term of `_box_periodic` /
+    `_box_clamped` is an exact zero and the box is four values of `_f_in` (the same bits)."""
+    if periodic:
+        lo = x0 - math.floor(x0 / n) * n
+        d = x1 - x0
+        if math.floor(d / n) != 0.0:
+            return False, lo, lo
+        hi = lo + d  # (the remainder d - 0 * n is d)
+        return math.floor(lo / n) == 0.0 and math.floor(hi / n) == 0.0, lo, hi
+    return x0 >= 0.0 and x1 <= n, x0, x1
 
 
 @njit(cache=True, inline="always")
@@ -133,6 +170,10 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
     flat = duv.reshape(-1, 2, 2)
     periodic = mode != CLAMP and mode != BORDER
     uv, out, px = flat_views(uv_image, image)
+    tf = t.reshape(-1)
+    row = t.shape[1]
+    h0t = t.shape[0] - 1
+    w0t = t.shape[1] - 1
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])  # unsigned (`aliasing.jit`)
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
@@ -145,6 +186,20 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
         x0, x1, y0, y1 = cx - eu, cx + eu, cy - ev, cy + ev
         area = (x1 - x0) * (y1 - y0)
         texels[k] = 4 if periodic else 36
+        inx, xl, xh = _within(x0, x1, w0t, periodic)
+        iny, yl, yh = _within(y0, y1, h0t, periodic)
+        if inx and iny:
+            # the common case: four table values per channel, their setup shared by the channels
+            il, al = _f_axis(xl, w0t)
+            ih, ah = _f_axis(xh, w0t)
+            jl, bl = _f_axis(yl, h0t)
+            jh_, bh = _f_axis(yh, h0t)
+            for ch in range(nc):
+                s = (_f_at(tf, row, nc, ih, ah, jh_, bh, ch) - _f_at(tf, row, nc, il, al, jh_, bh, ch)
+                     - _f_at(tf, row, nc, ih, ah, jl, bl, ch) + _f_at(tf, row, nc, il, al, jl, bl, ch))
+                px[ch] = offset[ch] + s / area
+            write_pixel(out, p, px, nc)
+            continue
         for ch in range(nc):
             if periodic:
                 s = _box_periodic(t, x0, x1, y0, y1, ch)
