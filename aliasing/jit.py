@@ -5,9 +5,12 @@ from __future__ import annotations
 
 import time
 
-from numba import njit
+from llvmlite import ir
+from numba import njit, types
+from numba.core import cgutils
+from numba.extending import intrinsic
 
-__all__ = ["CHUNK", "KERNEL", "n_chunks", "CompileLog", "compile_log"]
+__all__ = ["CHUNK", "KERNEL", "PREFETCH_AHEAD", "n_chunks", "prefetch", "CompileLog", "compile_log"]
 
 #: Pixels per task of the parallel drivers. Each heavy kernel is a serial loop over a range of
 #: pixels (``_*_rows``, its helpers inlined there) and a parallel driver over ranges of CHUNK:
@@ -30,6 +33,35 @@ CHUNK = 1024
 # (a gather of texels does not vectorise, but every signed index costs a compare and a select).
 #: The flags of the hot kernels: ``@njit(**KERNEL)`` or ``@njit(parallel=True, **KERNEL)``.
 KERNEL = dict(cache=True, error_model="numpy")
+
+
+#: How many lookups ahead a loop over a list of uv (the public ``sample``) asks for its texels:
+#: random lookups into a texture that is not in cache wait on memory, one lookup at a time unless
+#: the next ones' texels are already on their way. 8 and 16 ahead were 1.4-2.7x faster than none
+#: (1M random bilinear lookups in a 1024^2 RGB texture, the 2-core machine); more was slower.
+PREFETCH_AHEAD = 8
+
+
+@intrinsic
+def prefetch(typingctx, array, index):
+    """Ask the memory system for the cache line of ``array.reshape(-1)[index]`` (a 1-D array and an
+    integer index) without waiting for it: LLVM's ``llvm.prefetch`` (read, keep in all cache
+    levels), an x86 ``prefetcht0``. It never faults, so an index past the end is harmless; it
+    changes no value, only when the later load finds its data."""
+    if not (isinstance(array, types.Array) and array.ndim == 1 and isinstance(index, types.Integer)):
+        return None
+
+    def codegen(context, builder, signature, args):
+        ary = context.make_array(signature.args[0])(context, builder, args[0])
+        ptr = cgutils.get_item_pointer(context, builder, signature.args[0], ary, [args[1]])
+        i8p = ir.IntType(8).as_pointer()
+        i32 = ir.IntType(32)
+        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), "llvm.prefetch.p0i8")
+        # rw = 0 (read), locality = 3 (keep in every level), cache type = 1 (data)
+        builder.call(fn, [builder.bitcast(ptr, i8p), ir.Constant(i32, 0), ir.Constant(i32, 3), ir.Constant(i32, 1)])
+        return context.get_dummy_value()
+
+    return types.void(array, index), codegen
 
 
 @njit(cache=True)

@@ -20,6 +20,15 @@ __all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "fla
 
 
 
+def _extent(a) -> float:
+    """max |a|, NaN if ``a`` holds a NaN and inf if it holds an inf: two reductions without a
+    temporary (``np.isfinite`` and ``np.abs`` each made one: 3.6 ms of a million random lookups)."""
+    if not a.size:
+        return 0.0
+    hi, lo = float(a.max()), float(a.min())  # numpy's max and min propagate NaN
+    return max(hi, -lo) if hi == hi and lo == lo else math.nan
+
+
 def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     """Validate and convert the arguments of a filter's ``sample``: uv (N, 2), J (N, 2, 2).
 
@@ -28,7 +37,10 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise FilterError(f"uv must have shape (N, 2), got {uv.shape}")
-    if len(uv) and np.isfinite(uv).all() and np.abs(uv).max() * max(texture.width, texture.height) >= MAX_TEXEL_COORD:
+    extent = _extent(uv)
+    if not math.isfinite(extent):
+        raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
+    if extent * max(texture.width, texture.height) >= MAX_TEXEL_COORD:
         # beyond 2^51 texels a texel coordinate has no fraction left (a footprint's box there has
         # zero area: 0/0 in the kernels, which do not test their divisors)
         raise FilterError(f"uv holds coordinates beyond +-{MAX_TEXEL_COORD / max(texture.width, texture.height):.3g} "
@@ -36,16 +48,12 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
                           "reduce them by whole periods (the wrap mode repeats the texture) or clamp them")
     if jacobian is None:
         if not footprint:
-            if not np.isfinite(uv).all():
-                raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
             return np.ascontiguousarray(uv), None
         jacobian = np.zeros((len(uv), 2, 2))
     jacobian = np.asarray(jacobian, dtype=np.float64)
     if jacobian.shape != (len(uv), 2, 2):
         raise FilterError(f"jacobian must have shape (N, 2, 2) = ({len(uv)}, 2, 2) texels per pixel, got {jacobian.shape}")
-    if not np.all(np.isfinite(uv)):
-        raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
-    if not np.all(np.isfinite(jacobian)):
+    if not math.isfinite(_extent(jacobian)):
         raise FilterError("jacobian holds NaN or inf; footprints must be finite")
     return np.ascontiguousarray(uv), np.ascontiguousarray(jacobian)
 

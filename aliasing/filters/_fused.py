@@ -14,7 +14,7 @@ from numba import njit, prange
 
 from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_setup, bilinear_weights, check_inputs, corner_offsets,
                                       point_setup, texel)
-from aliasing.jit import CHUNK, KERNEL, n_chunks
+from aliasing.jit import CHUNK, KERNEL, PREFETCH_AHEAD, n_chunks, prefetch
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
 
@@ -22,9 +22,26 @@ POINT, BILINEAR = 0, 1
 
 
 @njit(cache=True, inline="always")
+def _prefetch_lookup(kind, buf, w, h, nc, mode, u, v):
+    """`prefetch` the rows of texels the lookup at (u, v) will read (its first column's: the pair
+    of texels on a row mostly shares a cache line); border texels are not in ``buf``."""
+    if kind == POINT:
+        i, j = point_setup(u, v, w, h, mode)
+        if i >= 0 and j >= 0:
+            prefetch(buf, np.uint64((j * w + i) * nc))
+    else:
+        i0, i1, j0, j1, a, b = bilinear_setup(u, v, w, h, mode)
+        if i0 >= 0 and j0 >= 0 and j1 >= 0:
+            prefetch(buf, np.uint64((j0 * w + i0) * nc))
+            prefetch(buf, np.uint64((j1 * w + i0) * nc))
+
+
+@njit(cache=True, inline="always")
 def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
     """out[p, ch] = the lookup at uv[p] for every channel of ``out`` (a texture with one channel
-    fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1). One loop per filter, the
+    fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1); over a list of uv (not
+    ``by_index``: any order, random lookups among them) the texels PREFETCH_AHEAD lookups ahead are
+    asked for first (`aliasing.jit.prefetch`). One loop per filter, the
     pixel's lookup written into it: as a helper inlined per pixel the same lookup ran 2.7x slower
     (7.3 against 2.6 ms for a 1024^2 point frame, paired in one process), and so did writing through
     a view ``out[p]`` per pixel, each view a reference-counted object. Indices are unsigned
@@ -32,17 +49,23 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
     h, w, nc = tex.shape
     n_out = out.shape[1]
     buf = tex.reshape(-1)
+    end = np.uint64(k1)
+    ahead = np.uint64(PREFETCH_AHEAD)
     if kind == POINT:
-        for k in range(np.uint64(k0), np.uint64(k1)):
+        for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
+            if not by_index and k + ahead < end:
+                _prefetch_lookup(POINT, buf, w, h, nc, mode, uv[k + ahead, 0], uv[k + ahead, 1])
             i, j = point_setup(uv[p, 0], uv[p, 1], w, h, mode)
             for ch in range(nc):
                 out[p, np.uint64(ch)] = texel(tex, i, j, ch, border)
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
     else:
-        for k in range(np.uint64(k0), np.uint64(k1)):
+        for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
+            if not by_index and k + ahead < end:
+                _prefetch_lookup(BILINEAR, buf, w, h, nc, mode, uv[k + ahead, 0], uv[k + ahead, 1])
             i0, i1, j0, j1, a, b = bilinear_setup(uv[p, 0], uv[p, 1], w, h, mode)
             if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
                 for ch in range(nc):
