@@ -42,37 +42,30 @@ __all__ = ["sample", "shade_pixels", "table_for", "DESCRIPTOR"]
 
 
 @njit(cache=True, inline="always")
-def _f_in(t, x, y, ch):
-    """F(x, y) for 0 <= x <= W, 0 <= y <= H: bilinear interpolation of the table."""
-    h = t.shape[0] - 1
-    w = t.shape[1] - 1
-    x = min(max(x, 0.0), float(w))
-    y = min(max(y, 0.0), float(h))
-    i = min(np.int64(math.floor(x)), w - 1)
-    j = min(np.int64(math.floor(y)), h - 1)
-    a = x - i
-    b = y - j
-    return ((1 - a) * (1 - b) * t[j, i, ch] + a * (1 - b) * t[j, i + 1, ch]
-            + (1 - a) * b * t[j + 1, i, ch] + a * b * t[j + 1, i + 1, ch])
-
-
-@njit(cache=True, inline="always")
 def _f_axis(x, n):
-    """`_f_in`'s interpolation setup along one axis of n texels: (cell, weight of the next entry)."""
+    """The interpolation setup of F along one axis of n texels: (cell, weight of the next entry)."""
     x = min(max(x, 0.0), float(n))
     i = min(np.int64(math.floor(x)), n - 1)
     return i, x - i
 
 
 @njit(cache=True, inline="always")
-def _f_at(tf, row, nc, i, a, j, b, ch):
-    """`_f_in` from its two axis setups, on the flat table ``tf`` (``row`` entries per table row):
-    the same products in the same order, so the same bits."""
-    e = (np.uint64(j) * np.uint64(row) + np.uint64(i)) * np.uint64(nc) + np.uint64(ch)
-    r = np.uint64(row) * np.uint64(nc)
-    c = np.uint64(nc)
-    return ((1 - a) * (1 - b) * tf[e] + a * (1 - b) * tf[e + c]
-            + (1 - a) * b * tf[e + r] + a * b * tf[e + r + c])
+def _f_at(t, i, a, j, b, ch):
+    """F by bilinear interpolation of the table from its two axis setups (`_f_axis`)."""
+    i = np.uint64(i)  # unsigned (`aliasing.jit`)
+    j = np.uint64(j)
+    c = np.uint64(ch)
+    one = np.uint64(1)
+    return ((1 - a) * (1 - b) * t[j, i, c] + a * (1 - b) * t[j, i + one, c]
+            + (1 - a) * b * t[j + one, i, c] + a * b * t[j + one, i + one, c])
+
+
+@njit(cache=True, inline="always")
+def _f_in(t, x, y, ch):
+    """F(x, y) for 0 <= x <= W, 0 <= y <= H."""
+    i, a = _f_axis(x, t.shape[1] - 1)
+    j, b = _f_axis(y, t.shape[0] - 1)
+    return _f_at(t, i, a, j, b, ch)
 
 
 @njit(cache=True, inline="always")
@@ -170,8 +163,6 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
     flat = duv.reshape(-1, 2, 2)
     periodic = mode != CLAMP and mode != BORDER
     uv, out, px = flat_views(uv_image, image)
-    tf = t.reshape(-1)
-    row = t.shape[1]
     h0t = t.shape[0] - 1
     w0t = t.shape[1] - 1
     for k in range(np.uint64(k0), np.uint64(k1)):
@@ -195,8 +186,8 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
             jl, bl = _f_axis(yl, h0t)
             jh_, bh = _f_axis(yh, h0t)
             for ch in range(nc):
-                s = (_f_at(tf, row, nc, ih, ah, jh_, bh, ch) - _f_at(tf, row, nc, il, al, jh_, bh, ch)
-                     - _f_at(tf, row, nc, ih, ah, jl, bl, ch) + _f_at(tf, row, nc, il, al, jl, bl, ch))
+                s = (_f_at(t, ih, ah, jh_, bh, ch) - _f_at(t, il, al, jh_, bh, ch)
+                     - _f_at(t, ih, ah, jl, bl, ch) + _f_at(t, il, al, jl, bl, ch))
                 px[ch] = offset[ch] + s / area
             write_pixel(out, p, px, nc)
             continue
