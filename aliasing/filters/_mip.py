@@ -104,8 +104,14 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
         for k in range(np.uint64(k0), np.uint64(k1)):
             p = np.uint64(idx[k])
             base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, nearest_level(lam[k], q), uv[p, 0], uv[p, 1], mode, 1.0)
-            for ch in range(nc):
-                out[p, np.uint64(ch)] = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
+            if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel
+                for ch in range(nc):
+                    out[p, np.uint64(ch)] = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
+            else:  # the offsets hoisted out of the channel loop by hand: 1.08-1.17x (paired; the
+                # same for trilinear's two levels was 0.88-0.94x, so it reads through level_channel)
+                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
+                for ch in range(nc):
+                    out[p, np.uint64(ch)] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
     else:
