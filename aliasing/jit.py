@@ -44,8 +44,8 @@ PREFETCH_AHEAD = 8
 
 @intrinsic
 def prefetch(typingctx, array, index):
-    """Ask the memory system for the cache line of ``array.reshape(-1)[index]`` (a 1-D array and an
-    integer index) without waiting for it: LLVM's ``llvm.prefetch`` (read, keep in all cache
+    """Ask the memory system for the cache line of ``array[index]`` (a 1-D array, an integer
+    index) without waiting for it: LLVM's ``llvm.prefetch`` (read, keep in all cache
     levels), an x86 ``prefetcht0``. It never faults, so an index past the end is harmless; it
     changes no value, only when the later load finds its data."""
     if not (isinstance(array, types.Array) and array.ndim == 1 and isinstance(index, types.Integer)):
