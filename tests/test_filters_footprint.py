@@ -251,15 +251,18 @@ def _box_oracle(tex, x0, x1, y0, y1):
 @pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
 def test_sat_is_the_exact_box_mean_inside_and_across_periods(rng, wrap):
     """sat gives the box mean over the footprint's bounding rectangle, against brute force, for
-    rectangles inside one period (the kernel's four-value path), across a period's edge or the
-    texture's, several periods wide, and wholly outside (the general paths). A diagonal Jacobian
+    rectangles inside the texture, across its edge, starting or ending exactly on it, several
+    periods wide and wholly outside: the kernel takes its four-value path for those inside one
+    period (for mirror the table's period is 2W x 2H; inside the texture for clamp and border) and
+    the general formula for the rest, and both must give the exact mean. A diagonal Jacobian
     diag(2 e_u, 2 e_v) gives half-extents e_u, e_v. Tolerance: the table's values are at most
-    W H max|T| = 35 and each box is a few dozen float64 operations on them, relative error
-    < 100 * 2^-53 * 35 / area <= 4e-13 for areas >= 1 (the boxes here)."""
+    its period's W H max|T| <= 4 * 35 = 140 (mirror) and each box is a few dozen float64
+    operations on them, error < 100 * 2^-53 * 140 / area <= 1.6e-12 for areas >= 1 (the boxes here)."""
     tex = Texture(rng.random((5, 7, 3)), wrap=wrap, **({"border": (0.2, 0.4, 0.6)} if wrap == "border" else {}))
     # (u, v, half-extents in uv)
-    boxes = [(0.31, 0.52, 0.12, 0.2), (0.5, 0.5, 0.45, 0.45),     # inside one period
+    boxes = [(0.31, 0.52, 0.12, 0.2), (0.5, 0.5, 0.45, 0.45),     # inside the texture
              (0.97, 0.40, 0.1, 0.15), (0.5, 0.05, 0.2, 0.2),       # across an edge
+             (0.25, 0.3, 0.25, 0.15), (0.75, 0.5, 0.25, 0.1),      # from u = 0, to u = 1 exactly (x0 = 0, x1 = W)
              (0.5, 0.5, 4.3, 0.3), (3.7, -2.2, 1.4, 6.8),          # several periods
              (-1.6, 2.3, 0.3, 0.4)]                                # outside
     uv = np.array([(u, v) for u, v, _, _ in boxes])
@@ -270,4 +273,4 @@ def test_sat_is_the_exact_box_mean_inside_and_across_periods(rng, wrap):
     got = get_filter("sat")(tex, uv, jac)
     for k, (u, v, eu, ev) in enumerate(boxes):
         cx, cy, ex, ey = u * tex.width, v * tex.height, eu * tex.width, ev * tex.height
-        np.testing.assert_allclose(got[k], _box_oracle(tex, cx - ex, cx + ex, cy - ey, cy + ey), rtol=0, atol=4e-13, err_msg=f"box {k}")
+        np.testing.assert_allclose(got[k], _box_oracle(tex, cx - ex, cx + ex, cy - ey, cy + ey), rtol=0, atol=1.6e-12, err_msg=f"box {k}")

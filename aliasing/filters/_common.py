@@ -38,9 +38,7 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise FilterError(f"uv must have shape (N, 2), got {uv.shape}")
     extent = _extent(uv)
-    if not math.isfinite(extent):
-        raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
-    if extent * max(texture.width, texture.height) >= MAX_TEXEL_COORD:
+    if math.isfinite(extent) and extent * max(texture.width, texture.height) >= MAX_TEXEL_COORD:
         # beyond 2^51 texels a texel coordinate has no fraction left (a footprint's box there has
         # zero area: 0/0 in the kernels, which do not test their divisors)
         raise FilterError(f"uv holds coordinates beyond +-{MAX_TEXEL_COORD / max(texture.width, texture.height):.3g} "
@@ -48,11 +46,15 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
                           "reduce them by whole periods (the wrap mode repeats the texture) or clamp them")
     if jacobian is None:
         if not footprint:
+            if not math.isfinite(extent):
+                raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
             return np.ascontiguousarray(uv), None
         jacobian = np.zeros((len(uv), 2, 2))
     jacobian = np.asarray(jacobian, dtype=np.float64)
     if jacobian.shape != (len(uv), 2, 2):
         raise FilterError(f"jacobian must have shape (N, 2, 2) = ({len(uv)}, 2, 2) texels per pixel, got {jacobian.shape}")
+    if not math.isfinite(extent):
+        raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
     if not math.isfinite(_extent(jacobian)):
         raise FilterError("jacobian holds NaN or inf; footprints must be finite")
     return np.ascontiguousarray(uv), np.ascontiguousarray(jacobian)
