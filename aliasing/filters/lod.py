@@ -52,18 +52,20 @@ def column_length(a, b):
 @njit(cache=True, inline="always")
 def rho_of(j00, j01, j10, j11, rule, max_aniso):
     """The footprint scale rho of J by ``rule`` (see the module notes)."""
+    if rule == MAJOR:
+        return sigma_max(j00, j01, j10, j11)  # cancellation-free (aliasing.footprint)
     if rule == GL:
-        # max(column_length(j00, j10), column_length(j01, j11)) with one square root (sqrt is
-        # monotone and correctly rounded: the same bits); 3% of a mip_nearest frame's shading
+        # max(column_length(j00, j10), column_length(j01, j11)) with one square root where the
+        # larger square is in range (sqrt is monotone and correctly rounded: the same bits); 3% of
+        # a mip_nearest frame's shading
         m = max(j00 * j00 + j10 * j10, j01 * j01 + j11 * j11)
         if 1e-300 < m < 1e300:
             return math.sqrt(m)
-        return max(math.hypot(j00, j10), math.hypot(j01, j11))
-    if rule == MAJOR:
-        return sigma_max(j00, j01, j10, j11)  # cancellation-free (aliasing.footprint)
     rx = column_length(j00, j10)
     ry = column_length(j01, j11)
     hi = max(rx, ry)
+    if rule == GL:
+        return hi
     lo = min(rx, ry)
     eta = max_aniso if lo * max_aniso <= hi else (hi / lo if lo > 0.0 else 1.0)
     return hi / max(eta, 1.0)  # VULKAN
