@@ -248,6 +248,48 @@ def _box_oracle(tex, x0, x1, y0, y1):
     return np.einsum("y,x,yxc->c", ly, lx, lin[flat]) / ((x1 - x0) * (y1 - y0))
 
 
+def test_ewa_weight_table_is_within_its_derived_bound_of_the_gaussian():
+    """EWA's texel weight, exp(-2 r^2) - exp(-2) interpolated in a 1025-entry table, against the
+    exact function on a dense grid and at random points: within `WEIGHT_ERROR` (linear
+    interpolation's h^2/8 max|f''| = 4/(8 * 1024^2) = 4.8e-7, plus roundings), exact at the
+    table's nodes, never negative, and 0 at the ellipse's edge."""
+    from aliasing.filters.ewa import ALPHA, WEIGHT_ERROR, WEIGHT_STEPS, WEIGHT_TABLE, gaussian_weights
+
+    r2 = np.concatenate([np.linspace(0.0, 1.0, 1_000_001), np.random.default_rng(5).random(100_000)])
+    got = gaussian_weights(r2)
+    exact = np.exp(-ALPHA * r2) - np.exp(-ALPHA)
+    err = np.abs(got - exact)
+    assert err.max() <= WEIGHT_ERROR and err.max() > 0.5 * (ALPHA * ALPHA / (8 * WEIGHT_STEPS ** 2))  # the bound is tight
+    nodes = np.arange(WEIGHT_STEPS + 1) / WEIGHT_STEPS
+    np.testing.assert_array_equal(gaussian_weights(nodes), WEIGHT_TABLE)
+    assert got.min() >= 0.0 and gaussian_weights(np.array([1.0]))[0] == 0.0
+
+
+@pytest.mark.parametrize("jac", [[[3.0, 0.0], [0.0, 0.7]], [[1.2, -2.5], [0.9, 4.0]], [[40.0, 3.0], [2.0, 1.5]]])
+def test_ewa_is_within_the_table_bound_of_the_exact_gaussian_average(rng, jac):
+    """`ewa.sample` against the same texels averaged with the exact Gaussian weights (np.exp):
+    each level's mean moves by at most WEIGHT_ERROR * n / sum(w) for n texels of values in
+    [0, 1] (|sum d_i (c_i - m)| / sum w with |d_i| <= WEIGHT_ERROR, |c_i - m| <= 1)."""
+    from aliasing.filters import ewa
+
+    tex = Texture(rng.random((64, 64, 3)), wrap="repeat")
+    uv = rng.random((1, 2))
+    j = np.array(jac)[None]
+    got = ewa.sample(tex, uv, j)[0]
+    pyr = tex.mip()
+    want, tol = 0.0, 0.0
+    for e in ewa.weights(tex, uv, j):
+        ss, tt, a, b, c = e["ellipse"]
+        ds, dt = e["s"] - ss, e["t"] - tt
+        w = np.exp(-ewa.ALPHA * (a * ds * ds + b * ds * dt + c * dt * dt)) - np.exp(-ewa.ALPHA)
+        share = e["weight"].sum()
+        lw, lh = e["size"]
+        texels = pyr.level(e["level"])[e["t"] % lh, e["s"] % lw]
+        want = want + share * (w[:, None] * texels).sum(axis=0) / w.sum()
+        tol += share * ewa.WEIGHT_ERROR * len(w) / w.sum()
+    assert np.abs(got - want).max() <= tol + 1e-14 and tol < 1e-5
+
+
 @pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
 def test_sat_is_the_exact_box_mean_inside_and_across_periods(rng, wrap):
     """sat gives the box mean over the footprint's bounding rectangle, against brute force, for

@@ -14,7 +14,8 @@ footprint in texel units, the implicit ellipse A s^2 + B s t + C t^2 < 1 uses
 
 divided by F = A C - B^2 / 4 (the "+1" adds a unit reconstruction radius so that the ellipse never
 falls between texel centres). Each texel centre inside gets weight exp(-alpha r^2) - exp(-alpha)
-with alpha = 2 (pbrt's MIPFilterLUT, evaluated here exactly), and the result is the weighted mean.
+with alpha = 2, read from a table as pbrt's MIPFilterLUT is, but of 1025 entries and interpolated
+linearly (within 4.8e-7 of the exact weight; `gaussian_weight`), and the result is the weighted mean.
 
 References
 ----------
@@ -30,11 +31,12 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel
+from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel_flat
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
-from aliasing.filters._mip import bilinear_in_level, level_view
+from aliasing.filters._mip import level_channel, level_setup
 from aliasing.filters.options import FilterOptions
+from aliasing.filters.lod import column_length
 from aliasing.footprint import FootprintShape, texel_jacobian
 from aliasing.texture.wrap import wrap_index
 
@@ -50,8 +52,8 @@ def ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso):
     major / max_aniso, the minor length after that clamp and the unclamped ratio major / minor."""
     d0s, d0t = j00 / w0, j10 / h0
     d1s, d1t = j01 / w0, j11 / h0
-    l0 = math.hypot(d0s, d0t)
-    l1 = math.hypot(d1s, d1t)
+    l0 = column_length(d0s, d0t)
+    l1 = column_length(d1s, d1t)
     if l0 < l1:
         d0s, d0t, d1s, d1t = d1s, d1t, d0s, d0t
         l0, l1 = l1, l0
@@ -104,24 +106,58 @@ def ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h):
     return ss, tt, A, B, C, s0, s1, t0, t1
 
 
-@njit(**KERNEL)
-def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border, acc, weight, tmp, ref):
-    """EWA in one level, added to acc with ``weight``; returns the number of texels read. ``tmp``
-    and ``ref`` are 4-channel scratch arrays (the caller's, reused across pixels)."""
+#: Entries of `WEIGHT_TABLE` per unit of r^2.
+WEIGHT_STEPS = 1024
+#: The weight exp(-ALPHA r^2) - exp(-ALPHA) at r^2 = k / WEIGHT_STEPS, k = 0 .. WEIGHT_STEPS (the
+#: last is 0: the weight falls to zero at the ellipse's edge).
+WEIGHT_TABLE = np.exp(-ALPHA * (np.arange(WEIGHT_STEPS + 1) / WEIGHT_STEPS)) - np.exp(-ALPHA)
+#: How far `gaussian_weight` may be from the exact weight: linear interpolation's h^2 / 8 max |f''|
+#: with h = 1 / WEIGHT_STEPS and f'' = ALPHA^2 exp(-ALPHA r^2) <= ALPHA^2 (4.8e-7), and a few
+#: roundings of values below 1.
+WEIGHT_ERROR = ALPHA * ALPHA / (8.0 * WEIGHT_STEPS * WEIGHT_STEPS) + 1e-15
+
+
+@njit(cache=True, inline="always")
+def gaussian_weight(r2):
+    """The texel weight exp(-ALPHA r^2) - exp(-ALPHA) for 0 <= r^2 <= 1, interpolated linearly in
+    `WEIGHT_TABLE` (within `WEIGHT_ERROR`, never negative: the chords of a convex function lie
+    above it). pbrt-v4 reads its 128-entry MIPFilterLUT without interpolation (within ~1.6e-2).
+    ``math.exp`` per texel was a third of an EWA frame: the example 1024^2 frame took 407 ms with
+    it and 280 ms with this (paired runs, the 2-core machine), its colours moving by 1.5e-7 at
+    most. An inline exp accurate to 1 ulp (a table and a polynomial) was no faster than the libm
+    call: the loop's inside test mispredicts at the ellipse's edges, exposing any chain's latency."""
+    x = r2 * WEIGHT_STEPS
+    k = min(max(np.int64(x), 0), WEIGHT_STEPS - 1)
+    lo = WEIGHT_TABLE[np.uint64(k)]
+    return lo + (x - k) * (WEIGHT_TABLE[np.uint64(k + 1)] - lo)
+
+
+@njit(cache=True)
+def gaussian_weights(r2):
+    """`gaussian_weight` of each r^2 (`weights`, the tests)."""
+    out = np.empty(r2.shape[0])
+    for k in range(r2.shape[0]):
+        out[k] = gaussian_weight(r2[k])
+    return out
+
+
+@njit(cache=True, inline="always")
+def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border):
+    """EWA in one level: (m0, m1, m2, m3, texels read), the weighted mean per channel (unused
+    channels 0). Read from the packed levels by index and returned, not added into an array:
+    neither a per-level array view nor a scratch array per pixel."""
     w = widths[lev]
     h = heights[lev]
-    tex = level_view(buf, off, widths, heights, nc, lev)
+    base = off[lev]
     ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(s, t, d0s, d0t, d1s, d1t, w, h)
-    floor_w = math.exp(-ALPHA)
     # weighted mean accumulated relative to the texel nearest the centre: exact for a constant texture
     ri = wrap_index(np.int64(math.floor(ss + 0.5)), w, mode)
     rj = wrap_index(np.int64(math.floor(tt + 0.5)), h, mode)
-    for ch in range(nc):
-        ref[ch] = texel(tex, ri, rj, ch, border)
-    r0, r1, r2_, r3 = ref[0], ref[1], ref[2], ref[3]
-    # one scalar sum per channel (at most four), kept in registers across the texel loop: summed
-    # into the scratch array the sums went through memory at every texel (each store may alias
-    # the texture for the compiler); the same operations in the same order
+    r0 = texel_flat(buf, base, w, ri, rj, nc, 0, border)
+    r1 = texel_flat(buf, base, w, ri, rj, nc, 1, border) if nc > 1 else 0.0
+    r2_ = texel_flat(buf, base, w, ri, rj, nc, 2, border) if nc > 2 else 0.0
+    r3 = texel_flat(buf, base, w, ri, rj, nc, 3, border) if nc > 3 else 0.0
+    # one scalar sum per channel (at most four), kept in registers across the texel loop
     s0_ = 0.0
     s1_ = 0.0
     s2_ = 0.0
@@ -135,71 +171,84 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
             ds = i_s - ss
             r2 = A * ds * ds + B * ds * dt + C * dt * dt
             if r2 < 1.0:
-                wgt = math.exp(-ALPHA * r2) - floor_w
+                wgt = gaussian_weight(r2)
                 ii = wrap_index(i_s, w, mode)
-                s0_ += wgt * (texel(tex, ii, jj, 0, border) - r0)
+                s0_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 0, border) - r0)
                 if nc > 1:
-                    s1_ += wgt * (texel(tex, ii, jj, 1, border) - r1)
+                    s1_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 1, border) - r1)
                     if nc > 2:
-                        s2_ += wgt * (texel(tex, ii, jj, 2, border) - r2_)
+                        s2_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 2, border) - r2_)
                         if nc > 3:
-                            s3_ += wgt * (texel(tex, ii, jj, 3, border) - r3)
+                            s3_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 3, border) - r3)
                 sum_w += wgt
                 count += 1
-    tmp[0] = s0_
-    tmp[1] = s1_
-    tmp[2] = s2_
-    tmp[3] = s3_
     if sum_w > 0.0:
-        for ch in range(nc):
-            acc[ch] += weight * (ref[ch] + tmp[ch] / sum_w)
-    else:  # cannot happen with the unit radius; keep the result defined
-        bilinear_in_level(buf, off, widths, heights, nc, lev, s, t, mode, border, acc, weight)
-        count = 4
-    return count
+        return r0 + s0_ / sum_w, r1 + s1_ / sum_w, r2_ + s2_ / sum_w, r3 + s3_ / sum_w, count
+    # cannot happen with the unit radius; keep the result defined: bilinear in the level
+    return _bilinear4(buf, off, widths, heights, nc, lev, s, t, mode, border) + (4,)
+
+
+@njit(cache=True, inline="always")
+def _bilinear4(buf, off, widths, heights, nc, lev, u, v, mode, border):
+    """The bilinear lookup in level ``lev`` as four channel values (unused ones 0): EWA's fallbacks."""
+    base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, lev, u, v, mode, 1.0)
+    c0 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 0, border)
+    c1 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 1, border) if nc > 1 else 0.0
+    c2 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 2, border) if nc > 2 else 0.0
+    c3 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 3, border) if nc > 3 else 0.0
+    return c0, c1, c2, c3
 
 
 @njit(**KERNEL)
 def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
               border, image, lam_out, ratio_out, texels_out):
-    width = image.shape[1]
     flat = duv.reshape(-1, 2, 2)
+    uv = uv_image.reshape(-1, 2)
+    out = image.reshape(-1, image.shape[2])
     q = widths.shape[0] - 1
-    tmp = np.zeros(4)  # scratch, once per range
-    ref = np.zeros(4)
-    for k in range(k0, k1):
-        p = idx[k]
-        r = p // width
-        c = p - r * width
-        px = image[r, c]
-        u = uv_image[r, c, 0]
-        v = uv_image[r, c, 1]
-        for ch in range(nc):
-            px[ch] = 0.0
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        p = np.uint64(idx[k])
+        u = uv[p, 0]
+        v = uv[p, 1]
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)
         ratio_out[k] = ratio
         if l1 == 0.0:
             lam_out[k] = 0.0
-            bilinear_in_level(buf, off, widths, heights, nc, 0, u, v, mode, border, px, 1.0)
+            a0, a1, a2, a3 = _bilinear4(buf, off, widths, heights, nc, 0, u, v, mode, border)
             texels_out[k] = 4
         else:
             lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
             lam_out[k] = lam
             if lam >= n_levels - 1 and q == n_levels - 1:
                 # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
-                bilinear_in_level(buf, off, widths, heights, nc, q, u, v, mode, border, px, 1.0)
+                a0, a1, a2, a3 = _bilinear4(buf, off, widths, heights, nc, q, u, v, mode, border)
                 texels_out[k] = 1
             else:
                 il = np.int64(math.floor(lam))
                 f = lam - il
                 i0 = min(il, q)
                 i1 = min(il + 1, q)
-                texels_out[k] = _ewa_level(buf, off, widths, heights, nc, i0, u, v, d0s, d0t, d1s, d1t, mode, border, px, 1.0 - f, tmp, ref)
+                m0, m1, m2, m3, n0 = _ewa_level(buf, off, widths, heights, nc, i0, u, v, d0s, d0t, d1s, d1t, mode, border)
+                g = 1.0 - f
+                a0, a1, a2, a3 = g * m0, g * m1, g * m2, g * m3
+                texels_out[k] = n0
                 if f > 0.0:
-                    texels_out[k] += _ewa_level(buf, off, widths, heights, nc, i1, u, v, d0s, d0t, d1s, d1t, mode, border, px, f, tmp, ref)
-        for ch in range(nc, px.shape[0]):
-            px[ch] = px[0]  # grey textures fill every channel
+                    m0, m1, m2, m3, n1 = _ewa_level(buf, off, widths, heights, nc, i1, u, v, d0s, d0t, d1s, d1t, mode, border)
+                    a0 += f * m0
+                    a1 += f * m1
+                    a2 += f * m2
+                    a3 += f * m3
+                    texels_out[k] += n1
+        out[p, 0] = a0
+        if nc > 1:
+            out[p, 1] = a1
+            if nc > 2:
+                out[p, 2] = a2
+                if nc > 3:
+                    out[p, 3] = a3
+        for ch in range(nc, out.shape[1]):
+            out[p, np.uint64(ch)] = a0  # grey textures fill every channel
 
 
 @njit(parallel=True, **KERNEL)
@@ -219,9 +268,7 @@ def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, out):
     for k in prange(idx.shape[0]):
         p = idx[k]
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
-        l0 = math.hypot(j00 / w0, j10 / h0)
-        l1 = math.hypot(j01 / w0, j11 / h0)
-        out[k] = max(min(l0, l1), max(l0, l1) / max_aniso)
+        out[k] = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)[4]  # the kernel's minor axis, the same bits
 
 
 def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
@@ -296,7 +343,7 @@ def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
         ds, dt = si - ss, ti - tt
         r2 = A * ds * ds + B * ds * dt + C * dt * dt
         inside = r2 < 1.0
-        wgt = np.exp(-ALPHA * r2[inside]) - math.exp(-ALPHA)
+        wgt = gaussian_weights(r2[inside])
         out.append({"level": lev, "size": (w, h), "ellipse": (ss, tt, A, B, C), "s": si[inside], "t": ti[inside],
                     "weight": share * wgt / wgt.sum()})
     return out
