@@ -80,16 +80,29 @@ def linear_levels(lam, q):
     return d1, d1 + 1, lam - fl
 
 
-@njit(parallel=True, **KERNEL)
-def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
-    """lambda (clamped to q) for flat pixel indices straight from the (H, W, 2, 2) uv Jacobian
-    buffer, scaled to texels per pixel on the fly: no (N, 2, 2) copy."""
-    flat = duv.reshape(-1, 2, 2)
-    for k in prange(idx.shape[0]):
+@njit(**KERNEL)
+def _pixel_lod_rows(k0, k1, flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
+    top = -math.inf
+    for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], w0, h0)
         rho = rho_of(j00, j01, j10, j11, rule, 1.0)
-        lam[k] = min(lambda_of(rho, bias, min_lod, max_lod), q)
+        lk = min(lambda_of(rho, bias, min_lod, max_lod), q)
+        lam[k] = lk
+        top = max(top, lk)
+    return top
+
+
+@njit(parallel=True, **KERNEL)
+def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam, tops):
+    """lambda (clamped to q) for flat pixel indices straight from the (H, W, 2, 2) uv Jacobian
+    buffer, scaled to texels per pixel on the fly: no (N, 2, 2) copy. ``tops[c]``: the largest
+    lambda of range c (the frame's coarsest level without another pass over lambda: numpy's max
+    of a 1024^2 frame's lambda, single-threaded, was 0.3 ms of a 17 ms frame)."""
+    flat = duv.reshape(-1, 2, 2)
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):
+        tops[c] = _pixel_lod_rows(c * CHUNK, min(n, (c + 1) * CHUNK), flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam)
 
 
 @njit(**KERNEL)
@@ -158,8 +171,9 @@ def _shade_mip(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics,
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
     lam = np.empty(len(idx))
-    _pixel_lods(duv, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam)
-    buf, off, widths, heights = _packed_for(pyr, lam, nearest)
+    tops = np.empty(n_chunks(len(idx)))
+    _pixel_lods(duv, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam, tops)
+    buf, off, widths, heights = _packed_for(pyr, tops, nearest)
     _mip_pixels(buf, off, widths, heights, texture.channels, uv_image, idx, lam, texture.wrap_code, texture.border_linear, nearest, image)
     _diagnose(diagnostics, lam, q, nearest)
     return lam
@@ -174,11 +188,14 @@ def sample_mip(texture, uv, jacobian, options, *, nearest: bool, diagnostics=Non
     return sample_on_row(partial(_shade_mip, nearest=nearest), texture, uv, jacobian, options or FilterOptions(), diagnostics)
 
 
-def _packed_for(pyr, lam, nearest):
-    """The packed levels up to the coarsest one ``lam`` asks for (only those are built)."""
+def _packed_for(pyr, tops, nearest):
+    """The packed levels up to the coarsest one the largest lambda in ``tops`` asks for (only
+    those are built)."""
     q = pyr.n_levels - 1
-    top = 0 if not len(lam) else (int(nearest_level(lam.max(), q)) if nearest else top_level(lam.max(), q))
-    return pyr.packed(top)
+    if not len(tops):
+        return pyr.packed(0)
+    lam_max = float(tops.max())
+    return pyr.packed(int(nearest_level(lam_max, q)) if nearest else top_level(lam_max, q))
 
 
 def levels_read(lam, q) -> np.ndarray:
