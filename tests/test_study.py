@@ -135,8 +135,9 @@ def test_check_names_each_metric_and_cell_that_moved(tmp_path, capsys):
 def test_ci_small_study_holds_the_committed_baseline(tmp_path):
     """The regression guard: studies/ci_small.toml against studies/baselines/ci_small.csv
     (written by `aliasing study studies/ci_small.toml` and committed; rewritten when the metrics moved
-    to the interior pixel set, and again when the reference became exact at the plane's far edge,
-    where partly covered pixels now mix in the background)."""
+    to the interior pixel set, again when the reference became exact at the plane's far edge,
+    where partly covered pixels now mix in the background, and when ewa's weights came from a table:
+    its rows alone moved, by at most 1.4e-7 in ssim, 2.5e-8 in rmse)."""
     out = tmp_path / "ci"
     assert main(["study", str(ROOT / "studies" / "ci_small.toml"), "-o", str(out), "--workers", "1", "-q"]) == 0
     assert main(["check", str(out), "--baseline", str(ROOT / "studies" / "baselines" / "ci_small.csv")]) == 0
