@@ -120,9 +120,14 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
             if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
-            else:  # the offsets hoisted out of the channel loop by hand: 1.08-1.17x (paired; the
-                # same for trilinear's two levels was 0.88-0.94x, so it reads through level_channel)
+            else:  # the offsets hoisted out of the channel loop by hand: 1.08-1.17x (paired), and an
+                # RGB texture into an RGB image (every frame's) written without a channel loop: 1.07x
                 o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
+                if nc == 3 and n_out == 3:
+                    out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
+                    out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
+                    out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
+                    continue
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
             for ch in range(nc, n_out):
@@ -137,6 +142,16 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
             base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, d1, u, v, mode, 1.0 - f)
             if f > 0.0:
                 base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)
+                if nc == 3 and n_out == 3 and min(min(min(i0, i1), min(j0, j1)), min(min(i02, i12), min(j02, j12))) >= 0:
+                    # RGB into RGB, no border texel: both levels' offsets once, no channel loop (the
+                    # same sums as level_channel's): 1.06x paired; offsets hoisted in front of a
+                    # channel loop were 0.88-0.94x
+                    o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
+                    q00, q10, q01, q11 = corner_offsets(base2, w2, nc, i02, i12, j02, j12)
+                    out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 0)
+                    out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 1)
+                    out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 2)
+                    continue
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = (level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
                                              + level_channel(buf, base2, w2, nc, i02, i12, j02, j12, x00, x10, x01, x11, ch, border))

@@ -105,32 +105,40 @@ def gather_jacobian(duv, idx, width, height):
     return out
 
 
-@njit(cache=True, parallel=True)
 def fill_uncovered(image, mask, colour):
     """image[~mask] = colour, in parallel over rows (numpy's broadcast fill of a 1024^2 RGB
     float64 frame was measured at 8 ms, single-threaded); covered pixels are left to the shader.
-    An RGB image (every frame's) is written through a flat row view with the colour in
+    A C-ordered RGB image (every frame's) is written through a flat row view with the colour in
     registers and unsigned indices: 0.39 against 0.91 ms for the per-channel loop (the example
-    1024^2 frame, 2 cores, paired)."""
-    h, w = mask.shape
-    nc = image.shape[2]
-    if nc == 3:
-        rows = image.reshape(h, w * 3)
-        c0, c1, c2 = colour[0], colour[1], colour[2]
-        for r in prange(h):
-            ur = np.uint64(r)
-            for c in range(w):
-                if not mask[r, c]:
-                    o = np.uint64(3 * c)
-                    rows[ur, o] = c0
-                    rows[ur, o + np.uint64(1)] = c1
-                    rows[ur, o + np.uint64(2)] = c2
+    1024^2 frame, 2 cores, paired); any other image per channel."""
+    if image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
+        _fill_rgb(image.reshape(image.shape[0], -1), mask, colour)
     else:
-        for r in prange(h):
-            for c in range(w):
-                if not mask[r, c]:
-                    for ch in range(nc):
-                        image[r, c, ch] = colour[ch]
+        _fill_channels(image, mask, colour)
+
+
+@njit(cache=True, parallel=True)
+def _fill_rgb(rows, mask, colour):
+    h, w = mask.shape
+    c0, c1, c2 = colour[0], colour[1], colour[2]
+    for r in prange(h):
+        ur = np.uint64(r)
+        for c in range(w):
+            if not mask[r, c]:
+                o = np.uint64(3 * c)
+                rows[ur, o] = c0
+                rows[ur, o + np.uint64(1)] = c1
+                rows[ur, o + np.uint64(2)] = c2
+
+
+@njit(cache=True, parallel=True)
+def _fill_channels(image, mask, colour):
+    h, w = mask.shape
+    for r in prange(h):
+        for c in range(w):
+            if not mask[r, c]:
+                for ch in range(image.shape[2]):
+                    image[r, c, ch] = colour[ch]
 
 
 @njit(cache=True, parallel=True)
