@@ -146,7 +146,9 @@ def gaussian_weights(r2):
 def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border):
     """EWA in one level: (m0, m1, m2, m3, texels read), the weighted mean per channel (unused
     channels 0). Read from the packed levels by index and returned, not added into an array:
-    neither a per-level array view nor a scratch array per pixel."""
+    neither a per-level array view nor a scratch array per pixel. Inlined into the pixel loop at
+    one call site, the two levels a loop over it: inlined at two call sites it took the ewa
+    kernels' first compile from 26 to 95 s; not inlined, the frame ran 1.06x slower."""
     w = widths[lev]
     h = heights[lev]
     base = off[lev]
@@ -189,7 +191,7 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     return _bilinear4(buf, off, widths, heights, nc, lev, s, t, mode, border) + (4,)
 
 
-@njit(cache=True, inline="always")
+@njit(**KERNEL)
 def _bilinear4(buf, off, widths, heights, nc, lev, u, v, mode, border):
     """The bilinear lookup in level ``lev`` as four channel values (unused ones 0): EWA's fallbacks."""
     base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, lev, u, v, mode, 1.0)
@@ -230,17 +232,21 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
                 f = lam - il
                 i0 = min(il, q)
                 i1 = min(il + 1, q)
-                m0, m1, m2, m3, n0 = _ewa_level(buf, off, widths, heights, nc, i0, u, v, d0s, d0t, d1s, d1t, mode, border)
-                g = 1.0 - f
-                a0, a1, a2, a3 = g * m0, g * m1, g * m2, g * m3
-                texels_out[k] = n0
-                if f > 0.0:
-                    m0, m1, m2, m3, n1 = _ewa_level(buf, off, widths, heights, nc, i1, u, v, d0s, d0t, d1s, d1t, mode, border)
-                    a0 += f * m0
-                    a1 += f * m1
-                    a2 += f * m2
-                    a3 += f * m3
-                    texels_out[k] += n1
+                # (1 - f) EWA in level i0 + f EWA in level i1, i1 not read when f = 0
+                a0 = a1 = a2 = a3 = 0.0
+                n_read = 0
+                for second in range(2):
+                    if second and not f > 0.0:
+                        break
+                    share = f if second else 1.0 - f
+                    m0, m1, m2, m3, n_lev = _ewa_level(buf, off, widths, heights, nc, i1 if second else i0, u, v, d0s, d0t, d1s, d1t, mode,
+                                                       border)
+                    a0 += share * m0
+                    a1 += share * m1
+                    a2 += share * m2
+                    a3 += share * m3
+                    n_read += n_lev
+                texels_out[k] = n_read
         out[p, 0] = a0
         if nc > 1:
             out[p, 1] = a1
