@@ -148,9 +148,12 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
                     # channel loop were 0.88-0.94x
                     o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
                     q00, q10, q01, q11 = corner_offsets(base2, w2, nc, i02, i12, j02, j12)
-                    out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 0)
-                    out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 1)
-                    out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2) + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 2)
+                    out[p, 0] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
+                                 + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 0))
+                    out[p, 1] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
+                                 + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 1))
+                    out[p, 2] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
+                                 + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 2))
                     continue
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = (level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)

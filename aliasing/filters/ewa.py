@@ -125,8 +125,9 @@ def gaussian_weight(r2):
     ``math.exp`` per texel was a third of an EWA frame: the example 1024^2 frame took 407 ms with
     it and 273-280 ms with this (paired runs, the 2-core machine), its colours moving by 1.5e-7 at
     most there (each level's mean moves by at most WEIGHT_ERROR n / sum(w) times the range of its
-    n texels' values). An inline exp accurate to 1 ulp (a table and a polynomial) was no faster than the libm
-    call: the loop's inside test mispredicts at the ellipse's edges, exposing any chain's latency."""
+    n texels' values). An inline exp accurate to 1 ulp (a table and a polynomial) was no faster
+    than the libm call: the loop's inside test mispredicts at the ellipse's edges, exposing any
+    chain's latency."""
     x = r2 * WEIGHT_STEPS
     k = min(max(np.int64(x), 0), WEIGHT_STEPS - 1)
     lo = WEIGHT_TABLE[np.uint64(k)]
