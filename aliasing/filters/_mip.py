@@ -14,16 +14,7 @@ from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.footprint import texel_jacobian
 from aliasing.filters.options import FilterOptions
 
-__all__ = ["sample_mip", "shade_pixels_mip", "level_view", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
-
-
-@njit(cache=True, inline="always")
-def level_view(buf, off, widths, heights, nc, k):
-    """Level k of a packed pyramid as an (h, w, C) array view (once per level and pixel: EWA's
-    texel loop; per lookup, `level_channel` indexes the flat buffer instead)."""
-    h = heights[k]
-    w = widths[k]
-    return buf[off[k] : off[k] + h * w * nc].reshape((h, w, nc))
+__all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
 
 @njit(cache=True, inline="always")
@@ -50,13 +41,17 @@ def level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, bord
     return bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
 
 
-@njit(cache=True, inline="always")
-def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border, out, weight):
-    """out[:nc] += weight * the bilinear lookup at (u, v) in level k of a packed pyramid (EWA's
-    fallbacks; the per-pixel loops use `level_setup` and `level_channel` directly)."""
-    base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, k, u, v, mode, weight)
-    for ch in range(nc):
-        out[ch] += level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
+@njit(**KERNEL)
+def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border):
+    """The bilinear lookup at (u, v) in level k of a packed pyramid as four channel values (those
+    past nc are 0): EWA's fallbacks (a function of its own, not inlined, as they are rare; the
+    per-pixel loops use `level_setup` and `level_channel` directly)."""
+    base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, k, u, v, mode, 1.0)
+    c0 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 0, border)
+    c1 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 1, border) if nc > 1 else 0.0
+    c2 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 2, border) if nc > 2 else 0.0
+    c3 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 3, border) if nc > 3 else 0.0
+    return c0, c1, c2, c3
 
 
 @njit(cache=True, inline="always")

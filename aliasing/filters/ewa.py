@@ -34,7 +34,7 @@ from numba import njit, prange
 from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel_flat
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
-from aliasing.filters._mip import level_channel, level_setup
+from aliasing.filters._mip import bilinear_in_level
 from aliasing.filters.options import FilterOptions
 from aliasing.filters.lod import column_length
 from aliasing.footprint import FootprintShape, texel_jacobian
@@ -189,18 +189,7 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     if sum_w > 0.0:
         return r0 + s0_ / sum_w, r1 + s1_ / sum_w, r2_ + s2_ / sum_w, r3 + s3_ / sum_w, count
     # cannot happen with the unit radius; keep the result defined: bilinear in the level
-    return _bilinear4(buf, off, widths, heights, nc, lev, s, t, mode, border) + (4,)
-
-
-@njit(**KERNEL)
-def _bilinear4(buf, off, widths, heights, nc, lev, u, v, mode, border):
-    """The bilinear lookup in level ``lev`` as four channel values (unused ones 0): EWA's fallbacks."""
-    base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, lev, u, v, mode, 1.0)
-    c0 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 0, border)
-    c1 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 1, border) if nc > 1 else 0.0
-    c2 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 2, border) if nc > 2 else 0.0
-    c3 = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, 3, border) if nc > 3 else 0.0
-    return c0, c1, c2, c3
+    return bilinear_in_level(buf, off, widths, heights, nc, lev, s, t, mode, border) + (4,)
 
 
 @njit(**KERNEL)
@@ -219,14 +208,14 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
         ratio_out[k] = ratio
         if l1 == 0.0:
             lam_out[k] = 0.0
-            a0, a1, a2, a3 = _bilinear4(buf, off, widths, heights, nc, 0, u, v, mode, border)
+            a0, a1, a2, a3 = bilinear_in_level(buf, off, widths, heights, nc, 0, u, v, mode, border)
             texels_out[k] = 4
         else:
             lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
             lam_out[k] = lam
             if lam >= n_levels - 1 and q == n_levels - 1:
                 # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
-                a0, a1, a2, a3 = _bilinear4(buf, off, widths, heights, nc, q, u, v, mode, border)
+                a0, a1, a2, a3 = bilinear_in_level(buf, off, widths, heights, nc, q, u, v, mode, border)
                 texels_out[k] = 1
             else:
                 il = np.int64(math.floor(lam))
