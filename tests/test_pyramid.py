@@ -72,3 +72,29 @@ def test_levels_are_built_lazily():
     pyr.level(3)
     assert pyr.built_keys() == [0, 1, 2, 3]
     assert pyr.nbytes(built_only=True) < pyr.nbytes()
+
+
+@pytest.mark.parametrize("encoding", ["linear", "srgb"])
+def test_packed_levels_are_the_levels_and_one_copy_serves_every_coarsest_level(encoding):
+    """``MipPyramid.packed(k)`` holds levels 0..k as the kernels read them (level i at
+    ``buf[off[i]:]``, h w C values row-major) for either ``linear_light``; one packing is kept,
+    of the levels asked for so far, and a smaller k gets views of it: a study's frames asking for
+    different coarsest levels keep one copy of the chain, and levels no frame asked for are not
+    built."""
+    rng = np.random.default_rng(5)
+    tex = Texture(rng.random((24, 40, 3)), encoding=encoding)
+    for linear_light in (True, False):
+        pyr = tex.mip(linear_light)
+        two = pyr.packed(2)
+        assert pyr.nbytes(built_only=True) == sum(pyr.level(i).nbytes for i in range(3)) or not linear_light
+        assert np.shares_memory(pyr.packed(1)[0], two[0]) and np.shares_memory(pyr.packed(0)[0], two[0])
+        full = pyr.packed(pyr.n_levels - 1)
+        assert not np.shares_memory(full[0], two[0])  # asked for more levels: packed again
+        for k in range(pyr.n_levels):
+            buf, off, widths, heights = pyr.packed(k)
+            assert len(off) == len(widths) == len(heights) == k + 1 and np.shares_memory(buf, full[0])
+            assert buf.size == off[k] + widths[k] * heights[k] * 3
+            for i in range(k + 1):
+                lv = buf[off[i]: off[i] + heights[i] * widths[i] * 3].reshape(heights[i], widths[i], 3)
+                np.testing.assert_array_equal(lv, pyr.level(i))
+        assert pyr.packed(99)[0].size == full[0].size and pyr.packed(-5)[0].size == 24 * 40 * 3  # clamped to the levels there are

@@ -173,13 +173,23 @@ class MipPyramid(_Pyramid):
 
     def packed(self, max_level: int):
         """Levels 0..max_level packed for compiled kernels: (flat float32 buffer, offsets, widths,
-        heights); level k is ``buf[off[k]: off[k] + h w C].reshape(h, w, C)``."""
+        heights); level k is ``buf[off[k]: off[k] + h w C].reshape(h, w, C)``. One packing is
+        kept, of the levels up to the coarsest asked for so far: a max_level within it gets views
+        of its first levels (level k starts at the same offset whatever the last level is), one
+        beyond it packs again and replaces it. A study's frames asking for different coarsest
+        levels so hold one copy of the chain, not one per level, and no level is built before a
+        frame asks for it."""
         max_level = int(min(max(max_level, 0), self.n_levels - 1))
-        if ("packed", max_level) in self._decoded:
-            return self._decoded[("packed", max_level)]
-        # kept: packing a 4096^2 chain copies 270 MB, measured at 75 ms per frame otherwise
-        self._decoded[("packed", max_level)] = _pack([self.level(k) for k in range(max_level + 1)])
-        return self._decoded[("packed", max_level)]
+        kept = self._decoded.get("packed")
+        if kept is None or len(kept[1]) <= max_level:
+            # kept: packing a 4096^2 chain copies 270 MB, measured at 75 ms per frame otherwise
+            kept = self._decoded["packed"] = _pack([self.level(k) for k in range(max_level + 1)])
+        buf, off, widths, heights = kept
+        k = max_level + 1
+        if len(off) == k:
+            return kept
+        end = int(off[max_level] + widths[max_level] * heights[max_level] * self.texture.channels)
+        return buf[:end], off[:k], widths[:k], heights[:k]
 
 
 class RipPyramid(_Pyramid):
