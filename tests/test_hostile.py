@@ -121,13 +121,21 @@ def test_negative_lod_clamps_to_level_0_in_every_mip_filter(lod, bias, seed):
         assert np.allclose(out, base, atol=1e-12), name
 
 
+@pytest.fixture(scope="module")
+def reference_compiled():
+    """The reference's kernels compiled (or loaded from the cache) before anything is timed: the
+    bound below is on the work, not on a first call's compilation (11 s once, after a change
+    to a module the kernels import)."""
+    render(parse_scene(_scene(camera={"resolution": [8, 8]}, render={"filter": "reference"})))
+
+
 @settings(max_examples=40, **FAST)
 @given(near=st.sampled_from([1e-6, 1e-3, 1.0]), ratio=st.sampled_from([10.0, 1e4, limits.MAX_FAR_NEAR]),
        size=st.sampled_from([limits.MIN_LENGTH, 1e-3, 1.0, 1e3, limits.MAX_COORD]),
        distance=st.sampled_from([limits.MIN_LENGTH, 1.79e-4, 1.0, 1e3, 5e5, limits.MAX_COORD]),
        repeats=st.sampled_from([1.0, 360.0, 1e4, limits.MAX_REPEATS]), obliquity=st.sampled_from([0.0, 45.0, 89.0, 89.99, 90.0]),
        fov=st.sampled_from([1.0, 60.0, 120.0, 179.0]))
-def test_reference_work_is_bounded_for_any_accepted_ratio(near, ratio, size, distance, repeats, obliquity, fov):
+def test_reference_work_is_bounded_for_any_accepted_ratio(reference_compiled, near, ratio, size, distance, repeats, obliquity, fov):
     """Any scene within the limits renders its reference finite and in bounded time (segfaults
     and runs of minutes on 8 x 8 frames before)."""
     d = _scene(camera={"resolution": [8, 8], "fov_y": fov, "near": near, "far": near * ratio},
