@@ -199,6 +199,58 @@ def test_ewa_weights_are_what_ewa_sample_averages(rng, jac):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
+def _wrapped(i, n, wrap):
+    """Texel indices i of a level n texels across, wrapped by numpy (GL 4.6 table 8.20): the
+    oracle for the kernels' `wrap_index`; -1 is the border colour."""
+    if wrap == "repeat":
+        return i % n
+    if wrap == "mirror":
+        k = i % (2 * n)
+        return np.where(k < n, k, 2 * n - 1 - k)
+    if wrap == "clamp":
+        return np.clip(i, 0, n - 1)
+    return np.where((i >= 0) & (i < n), i, -1)
+
+
+@pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
+@pytest.mark.parametrize("channels", [1, 3, 4])
+def test_ewa_is_its_weighted_texels_in_every_wrap_mode(rng, wrap, channels):
+    """Each `ewa.sample` lookup equals the weighted sum of the texels `ewa.weights` lists, each
+    texel wrapped here by numpy: lookups inside the texture, across its edges and whole periods
+    away (negative too), so both of the kernel's reads are compared with the same oracle, the
+    direct one (a box within one period of a repeating level, or inside a level) and the wrapped
+    one (each texel wrapped, or the border colour)."""
+    from aliasing.filters import ewa
+
+    tex = Texture(rng.random((32, 48, channels)), wrap=wrap, border=tuple(rng.random(channels)))
+    pyr = tex.mip()
+    n_direct = n_levels = 0
+    for k in range(80):
+        uv = np.array([[rng.uniform(-0.1, 1.1), rng.uniform(-0.1, 1.1)]]) + (rng.integers(-3, 4, 2) if k % 2 else 0)
+        angle = rng.uniform(0, np.pi)
+        rot = np.array([[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]])
+        j = (rot @ np.diag([rng.uniform(0.5, 12.0), rng.uniform(0.3, 3.0)]))[None]
+        entries = ewa.weights(tex, uv, j)
+        if not entries:
+            continue
+        want = np.zeros(channels)
+        for e in entries:
+            lw, lh = e["size"]
+            si, ti = _wrapped(e["s"], lw, wrap), _wrapped(e["t"], lh, wrap)
+            texels = np.where(((si < 0) | (ti < 0))[:, None], np.asarray(tex.border), pyr.level(e["level"])[ti, si])
+            want += (e["weight"][:, None] * texels).sum(axis=0)
+            # the level's box, and whether the kernel reads it directly
+            axes = ewa.ewa_axes(*j[0].ravel(), float(tex.width), float(tex.height), FilterOptions().max_aniso)[:4]
+            s0, s1, t0, t1 = ewa.ewa_ellipse(uv[0, 0], uv[0, 1], *axes, lw, lh)[5:]
+            if wrap == "repeat":
+                n_direct += int(s0 // lw == s1 // lw and t0 // lh == t1 // lh)
+            else:
+                n_direct += int(s0 >= 0 and s1 < lw and t0 >= 0 and t1 < lh)
+            n_levels += 1
+        np.testing.assert_allclose(ewa.sample(tex, uv, j)[0], want, rtol=0, atol=1e-12)
+    assert 0.1 < n_direct / n_levels < 0.9, (n_direct, n_levels)  # both reads were compared
+
+
 @pytest.mark.parametrize("name", ["rip", "aniso", "ewa", "sat"])
 @pytest.mark.parametrize("channels,wrap", [(1, "mirror"), (3, "clamp"), (3, "border"), (4, "repeat")])
 def test_fused_render_pass_equals_the_public_filter(rng, name, channels, wrap):

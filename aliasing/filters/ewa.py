@@ -38,7 +38,7 @@ from aliasing.filters._mip import bilinear_in_level
 from aliasing.filters.options import FilterOptions
 from aliasing.filters.lod import column_length
 from aliasing.footprint import FootprintShape, texel_jacobian
-from aliasing.texture.wrap import wrap_index
+from aliasing.texture.wrap import REPEAT, wrap_index
 
 __all__ = ["sample", "shade_pixels", "weights", "ALPHA", "DESCRIPTOR"]
 
@@ -144,12 +144,28 @@ def gaussian_weights(r2):
 
 
 @njit(cache=True, inline="always")
+def row_terms(B, C, dt):
+    """(B dt, C dt^2) of a texel row dt from the ellipse's centre: along it
+    r^2 = A ds^2 + B ds dt + C dt^2 is evaluated as (A ds + B dt) ds + C dt^2, the row's terms
+    computed once (`_ewa_level`, `weights`: the same expression, so the same texels)."""
+    return B * dt, C * dt * dt
+
+
+@njit(cache=True, inline="always")
 def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mode, border):
     """EWA in one level: (m0, m1, m2, m3, texels read), the weighted mean per channel (unused
     channels 0). Read from the packed levels by index and returned, not added into an array:
     neither a per-level array view nor a scratch array per pixel. Inlined into the pixel loop at
     one call site, the two levels a loop over it: inlined at two call sites it took the ewa
-    kernels' first compile from 26 to 95 s; not inlined, the frame ran 1.06x slower."""
+    kernels' first compile from 26 to 95 s; not inlined, the frame ran 1.06x slower. A box that
+    lies within one period of a repeating level (most of them) is read by index directly,
+    without wrapping or the border test per texel: with `row_terms` and the diagnostics written
+    only when asked for, the example 1024^2 frame ran 1.16-1.18x faster (paired, the 2-core
+    machine; its uv span 3-17 periods, so few boxes lie inside [0, w) x [0, h) itself). Tried
+    and dropped (paired): each row's span of the sheared ellipse (36 instead of 82 iterations a
+    pixel, 0.98-1.02x: the cost is per row and per inside texel, not per box texel), r^2 updated
+    by differences along a row (0.99x), and four channel lanes read unconditionally from a padded
+    buffer (1.00x; LLVM did not vectorise them)."""
     w = widths[lev]
     h = heights[lev]
     base = off[lev]
@@ -168,24 +184,50 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     s3_ = 0.0
     sum_w = 0.0
     count = 0
-    for it in range(t0, t1 + 1):
-        dt = it - tt
-        jj = wrap_index(it, h, mode)
-        for i_s in range(s0, s1 + 1):
-            ds = i_s - ss
-            r2 = A * ds * ds + B * ds * dt + C * dt * dt
-            if r2 < 1.0:
-                wgt = gaussian_weight(r2)
-                ii = wrap_index(i_s, w, mode)
-                s0_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 0, border) - r0)
-                if nc > 1:
-                    s1_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 1, border) - r1)
-                    if nc > 2:
-                        s2_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 2, border) - r2_)
-                        if nc > 3:
-                            s3_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 3, border) - r3)
-                sum_w += wgt
-                count += 1
+    # the box within one period of the level (a repeating texture's whole periods taken off) or,
+    # in the other modes, inside the level: its texels read by index, without wrapping each one
+    # or testing it for the border colour
+    ws0 = wrap_index(s0, w, mode) if mode == REPEAT else s0
+    wt0 = wrap_index(t0, h, mode) if mode == REPEAT else t0
+    if ws0 >= 0 and ws0 + (s1 - s0) < w and wt0 >= 0 and wt0 + (t1 - t0) < h:
+        # texel (i, j) at base + ((j - t0 + wt0) w + i - s0 + ws0) nc
+        for it in range(t0, t1 + 1):
+            bdt, cdt = row_terms(B, C, it - tt)
+            row = base + ((it - t0 + wt0) * w + ws0 - s0) * nc
+            for i_s in range(s0, s1 + 1):
+                ds = i_s - ss
+                r2 = (A * ds + bdt) * ds + cdt
+                if r2 < 1.0:
+                    wgt = gaussian_weight(r2)
+                    q = np.uint64(row + i_s * nc)
+                    s0_ += wgt * (np.float64(buf[q]) - r0)
+                    if nc > 1:
+                        s1_ += wgt * (np.float64(buf[q + np.uint64(1)]) - r1)
+                        if nc > 2:
+                            s2_ += wgt * (np.float64(buf[q + np.uint64(2)]) - r2_)
+                            if nc > 3:
+                                s3_ += wgt * (np.float64(buf[q + np.uint64(3)]) - r3)
+                    sum_w += wgt
+                    count += 1
+    else:
+        for it in range(t0, t1 + 1):
+            bdt, cdt = row_terms(B, C, it - tt)
+            jj = wrap_index(it, h, mode)
+            for i_s in range(s0, s1 + 1):
+                ds = i_s - ss
+                r2 = (A * ds + bdt) * ds + cdt
+                if r2 < 1.0:
+                    wgt = gaussian_weight(r2)
+                    ii = wrap_index(i_s, w, mode)
+                    s0_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 0, border) - r0)
+                    if nc > 1:
+                        s1_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 1, border) - r1)
+                        if nc > 2:
+                            s2_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 2, border) - r2_)
+                            if nc > 3:
+                                s3_ += wgt * (texel_flat(buf, base, w, ii, jj, nc, 3, border) - r3)
+                    sum_w += wgt
+                    count += 1
     if sum_w > 0.0:
         return r0 + s0_ / sum_w, r1 + s1_ / sum_w, r2_ + s2_ / sum_w, r3 + s3_ / sum_w, count
     # cannot happen with the unit radius; keep the result defined: bilinear in the level
@@ -194,29 +236,27 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
 
 @njit(**KERNEL)
 def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
-              border, image, lam_out, ratio_out, texels_out):
+              border, image, record, lam_out, ratio_out, texels_out):
     flat = duv.reshape(-1, 2, 2)
     uv = uv_image.reshape(-1, 2)
     out = image.reshape(-1, image.shape[2])
-    q = widths.shape[0] - 1
+    q = widths.shape[0] - 1  # the coarsest level packed
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])
         u = uv[p, 0]
         v = uv[p, 1]
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
         d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)
-        ratio_out[k] = ratio
         if l1 == 0.0:
-            lam_out[k] = 0.0
+            lam = 0.0
             a0, a1, a2, a3 = bilinear_in_level(buf, off, widths, heights, nc, 0, u, v, mode, border)
-            texels_out[k] = 4
+            n_read = 4
         else:
             lam = ewa_lambda(l1, n_levels, bias, min_lod, max_lod)
-            lam_out[k] = lam
             if lam >= n_levels - 1 and q == n_levels - 1:
                 # the footprint covers the whole texture: the coarsest level's texel (pbrt does the same)
                 a0, a1, a2, a3 = bilinear_in_level(buf, off, widths, heights, nc, q, u, v, mode, border)
-                texels_out[k] = 1
+                n_read = 1
             else:
                 il = np.int64(math.floor(lam))
                 f = lam - il
@@ -236,7 +276,10 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
                     a2 += share * m2
                     a3 += share * m3
                     n_read += n_lev
-                texels_out[k] = n_read
+        if record:  # the diagnostics, when asked for (three arrays the size of the frame)
+            lam_out[k] = lam
+            ratio_out[k] = ratio
+            texels_out[k] = n_read
         out[p, 0] = a0
         if nc > 1:
             out[p, 1] = a1
@@ -250,11 +293,11 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
 
 @njit(parallel=True, **KERNEL)
 def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border,
-                image, lam_out, ratio_out, texels_out):
+                image, record, lam_out, ratio_out, texels_out):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
         _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso,
-                  bias, min_lod, max_lod, mode, border, image, lam_out, ratio_out, texels_out)
+                  bias, min_lod, max_lod, mode, border, image, record, lam_out, ratio_out, texels_out)
 
 
 @njit(parallel=True, **KERNEL)
@@ -284,12 +327,14 @@ def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
     lam_top = float(np.clip(np.nan_to_num(min(max(lam_max, options.min_lod), options.max_lod), nan=0.0), 0.0, L - 1))
     top = int(min(L - 1, math.floor(lam_top) + 1))
     buf, off, widths, heights = pyr.packed(top)
-    lam = np.empty(n)
-    ratio = np.empty(n)
-    texels = np.empty(n, dtype=np.int64)
+    record = diagnostics is not None
+    m = n if record else 1
+    lam = np.empty(m)
+    ratio = np.empty(m)
+    texels = np.empty(m, dtype=np.int64)
     _ewa_kernel(buf, off, widths, heights, texture.channels, L, uv_image, duv, idx, jw, jh, w0, h0, options.max_aniso, options.lod_bias,
-                options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, image, lam, ratio, texels)
-    if diagnostics is not None:
+                options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, image, record, lam, ratio, texels)
+    if record:
         diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)
 
 
@@ -337,8 +382,9 @@ def weights(texture, uv, jacobian, *, options=None) -> list[dict]:
         w, h = texture.mip(options.linear_light).size(lev)
         ss, tt, A, B, C, s0, s1, t0, t1 = ewa_ellipse(uv[0, 0], uv[0, 1], d0s, d0t, d1s, d1t, w, h)
         si, ti = np.meshgrid(np.arange(s0, s1 + 1), np.arange(t0, t1 + 1))
-        ds, dt = si - ss, ti - tt
-        r2 = A * ds * ds + B * ds * dt + C * dt * dt
+        ds = si - ss
+        bdt, cdt = row_terms(B, C, ti - tt)
+        r2 = (A * ds + bdt) * ds + cdt  # `_ewa_level`'s expression, the same bits
         inside = r2 < 1.0
         wgt = gaussian_weights(r2[inside])
         out.append({"level": lev, "size": (w, h), "ellipse": (ss, tt, A, B, C), "s": si[inside], "t": ti[inside],
