@@ -158,10 +158,10 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
     neither a per-level array view nor a scratch array per pixel. Inlined into the pixel loop at
     one call site, the two levels a loop over it: inlined at two call sites it took the ewa
     kernels' first compile from 26 to 95 s; not inlined, the frame ran 1.06x slower. A box that
-    lies within one period of a repeating level (most of them) is read by index directly,
-    without wrapping or the border test per texel: with `row_terms` and the diagnostics written
-    only when asked for, the example 1024^2 frame ran 1.16-1.18x faster (paired, the 2-core
-    machine; its uv span 3-17 periods, so few boxes lie inside [0, w) x [0, h) itself). Tried
+    lies within one period of a repeating level is read by index directly, without wrapping or
+    the border test per texel: with `row_terms` and the diagnostics written only when asked for,
+    the example 1024^2 frame ran 1.07-1.18x faster (four paired runs, the 2-core machine; its uv
+    span 3-17 periods, so few boxes lie inside [0, w) x [0, h) itself). Tried
     and dropped (paired): each row's span of the sheared ellipse (36 instead of 82 iterations a
     pixel, 0.98-1.02x: the cost is per row and per inside texel, not per box texel), r^2 updated
     by differences along a row (0.99x), and four channel lanes read unconditionally from a padded
