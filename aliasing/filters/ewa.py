@@ -300,15 +300,25 @@ def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw,
                   bias, min_lod, max_lod, mode, border, image, record, lam_out, ratio_out, texels_out)
 
 
-@njit(parallel=True, **KERNEL)
-def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, out):
-    """Per pixel the minor axis length in (s, t) units, at least major / max_aniso: what sets the
-    coarsest level a frame can ask for."""
-    flat = duv.reshape(-1, 2, 2)
-    for k in prange(idx.shape[0]):
-        p = idx[k]
+@njit(**KERNEL)
+def _minor_axis_rows(k0, k1, flat, idx, jw, jh, w0, h0, max_aniso):
+    top = 0.0
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
-        out[k] = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)[4]  # the kernel's minor axis, the same bits
+        top = max(top, ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)[4])  # the kernel's minor axis, the same bits
+    return top
+
+
+@njit(parallel=True, **KERNEL)
+def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, tops):
+    """``tops[c]``: the largest minor axis (in (s, t) units, at least major / max_aniso) of range
+    c of the pixels, what sets the coarsest level a frame can ask for; each range's largest
+    kept as `aliasing.filters._mip`'s LOD pass keeps its largest lambda, no per-pixel array."""
+    flat = duv.reshape(-1, 2, 2)
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):
+        tops[c] = _minor_axis_rows(c * CHUNK, min(n, (c + 1) * CHUNK), flat, idx, jw, jh, w0, h0, max_aniso)
 
 
 def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
@@ -318,13 +328,12 @@ def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
     L = pyr.n_levels
     n = len(idx)
     w0, h0 = float(texture.width), float(texture.height)
-    # the coarsest level any pixel can ask for: from the largest (clamped) minor axis
-    minor = np.empty(n)
-    _minor_axes(duv, idx, jw, jh, w0, h0, float(options.max_aniso), minor)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        lam_max = (L - 1) + np.log2(minor.max()) + options.lod_bias if n and minor.max() > 0 else 0.0
-    # the same clamps as `ewa_lambda`, in [0, L - 1] whatever the options (inf, -inf, -1e9 ...)
-    lam_top = float(np.clip(np.nan_to_num(min(max(lam_max, options.min_lod), options.max_lod), nan=0.0), 0.0, L - 1))
+    # the coarsest level any pixel can ask for: the kernel's own lambda of the largest minor axis
+    # (lambda grows with it; a zero axis reads level 0)
+    tops = np.zeros(n_chunks(n))
+    _minor_axes(duv, idx, jw, jh, w0, h0, float(options.max_aniso), tops)
+    minor = float(tops.max()) if n else 0.0
+    lam_top = ewa_lambda(minor, L, options.lod_bias, options.min_lod, options.max_lod) if minor > 0.0 else 0.0
     top = int(min(L - 1, math.floor(lam_top) + 1))
     buf, off, widths, heights = pyr.packed(top)
     record = diagnostics is not None
