@@ -151,3 +151,58 @@ def test_uv_beyond_the_last_sub_texel_position_is_refused(name):
     with pytest.raises(FilterError, match=r"uv holds coordinates beyond \+-2.2e\+12 \(2\^51 texels"):
         get_filter(name)(tex, [[1e13, 0.25]], jac)
     assert np.isfinite(get_filter(name)(tex, [[2.0**51 / 1024 / 2, 0.25]], jac)).all()
+
+
+def _wrapped(k, n, mode):
+    """`_oracle_index` over numpy arrays of integers, -1 for the border colour."""
+    if mode == "repeat":
+        return k % n
+    if mode == "mirror":
+        m = k % (2 * n)
+        return np.where(m < n, m, 2 * n - 1 - m)
+    if mode == "clamp":
+        return np.clip(k, 0, n - 1)
+    return np.where((k >= 0) & (k < n), k, -1)
+
+
+def _numpy_lookup(tex, uv, name):
+    """point (GL NEAREST) or bilinear (the notes' formula) in plain numpy, texel by texel."""
+    h, w = tex.height, tex.width
+    lin = tex.linear.astype(np.float64)
+
+    def at(i, j):
+        i, j = _wrapped(i, w, tex.wrap), _wrapped(j, h, tex.wrap)
+        return np.where(((i < 0) | (j < 0))[:, None], tex.border_linear, lin[np.maximum(j, 0), np.maximum(i, 0)])
+
+    if name == "point":
+        return at(np.floor(uv[:, 0] * w).astype(np.int64), np.floor(uv[:, 1] * h).astype(np.int64))
+    x, y = uv[:, 0] * w - 0.5, uv[:, 1] * h - 0.5
+    i, j = np.floor(x).astype(np.int64), np.floor(y).astype(np.int64)
+    a, b = (x - i)[:, None], (y - j)[:, None]
+    return (1 - a) * (1 - b) * at(i, j) + a * (1 - b) * at(i + 1, j) + (1 - a) * b * at(i, j + 1) + a * b * at(i + 1, j + 1)
+
+
+@pytest.mark.parametrize("name", ["point", "bilinear"])
+@pytest.mark.parametrize("channels,wrap", [(1, "mirror"), (3, "repeat"), (3, "border"), (4, "clamp"), (4, "repeat")])
+def test_footprint_free_frames_and_lookups_equal_a_numpy_oracle(name, channels, wrap):
+    """point and bilinear, public ``sample`` and the renderer's fused pass, against the rule in
+    numpy for 1-, 3- and 4-channel textures: the frames' loops read `Texture.frame_texels` with 3
+    channels as a constant (grey repeated, alpha dropped), the lookups' loops the texture's own
+    channels as a variable; both must give the rule's colours. The plane crosses texture periods,
+    so lookups fall inside the texture, across its edges and whole periods away."""
+    from aliasing.camera import Camera
+    from aliasing.geometry import checker_plane
+    from aliasing.raster import rasterize
+    from aliasing.render import shade
+
+    cam = Camera(width=96, height=80, fov_y=60.0, near=0.01, far=100.0)
+    frags = rasterize([checker_plane(cam, size=10.0, repeats=4.0, distance=3.0, obliquity=70.0, rotation=20.0)], cam)
+    rng = np.random.default_rng(17)
+    tex = Texture(rng.random((24, 40, channels)), wrap=wrap, **({"border": (0.2, 0.4, 0.6, 0.8)[:channels]} if wrap == "border" else {}))
+    uv = frags.uv[frags.mask]
+    assert (np.abs(uv) > 1).any() and ((uv > 0) & (uv < 1)).any()  # inside, across edges, periods away
+    want = _numpy_lookup(tex, uv, name)
+    np.testing.assert_allclose(get_filter(name)(tex, uv, None), want, rtol=0, atol=1e-12)
+    img = shade(frags, [tex], name, FilterOptions(), (0.1, 0.2, 0.3))
+    np.testing.assert_allclose(img[frags.mask], np.repeat(want, 3, axis=1) if channels == 1 else want[:, :3], rtol=0, atol=1e-12)
+    np.testing.assert_array_equal(img[~frags.mask], np.broadcast_to([0.1, 0.2, 0.3], img[~frags.mask].shape))

@@ -82,3 +82,19 @@ def test_bad_textures(kwargs, match):
 def test_integer_textures_are_scaled_to_unit_range():
     t = Texture(np.array([[0, 255]], dtype=np.uint8))
     np.testing.assert_array_equal(t.linear.ravel(), [0.0, 1.0])
+
+
+@pytest.mark.parametrize("channels", [1, 2, 3, 4])
+def test_frame_texels_show_channel_c_or_channel_0_and_are_kept(channels):
+    """A frame's 3 channels of a C-channel texture: channel c where c < C, else channel 0 (grey
+    repeats, alpha is dropped: `scatter_rows`' rule), the border colour likewise; an RGB
+    texture's own array; built once."""
+    data = np.arange(5 * 7 * channels, dtype=np.float32).reshape(5, 7, channels) / 300
+    tex = Texture(data, wrap="border", border=tuple(0.1 * (c + 1) for c in range(channels)))
+    texels, border = tex.frame_texels()
+    pick = [c if c < channels else 0 for c in range(3)]
+    np.testing.assert_array_equal(texels, tex.linear[:, :, pick])
+    np.testing.assert_array_equal(border, np.asarray(tex.border)[pick])
+    assert texels.dtype == np.float32 and texels.flags.c_contiguous
+    assert (texels is tex.linear) == (channels == 3)
+    assert tex.frame_texels()[0] is texels

@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_setup, bilinear_weights, check_inputs, corner_offsets,
-                                      point_setup, texel)
+                                      point_setup, texel_flat)
 from aliasing.jit import CHUNK, KERNEL, PREFETCH_AHEAD, n_chunks, prefetch
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
@@ -37,7 +37,7 @@ def _prefetch_lookup(kind, buf, w, h, nc, mode, u, v):
 
 
 @njit(cache=True, inline="always")
-def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
+def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n_out):
     """out[p, ch] = the lookup at uv[p] for every channel of ``out`` (a texture with one channel
     fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1); over a list of uv (not
     ``by_index``: any order, random lookups among them) the texels PREFETCH_AHEAD lookups ahead are
@@ -45,9 +45,9 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
     pixel's lookup written into it: as a helper inlined per pixel the same lookup ran 2.7x slower
     (7.3 against 2.6 ms for a 1024^2 point frame, paired in one process), and so did writing through
     a view ``out[p]`` per pixel, each view a reference-counted object. Indices are unsigned
-    (`aliasing.jit`)."""
-    h, w, nc = tex.shape
-    n_out = out.shape[1]
+    (`aliasing.jit`). ``nc`` and ``n_out`` are the texture's and ``out``'s channel counts, passed
+    in so that the frames' loops have them as constants (`shade_pixels`)."""
+    h, w = tex.shape[0], tex.shape[1]
     buf = tex.reshape(-1)
     end = np.uint64(k1)
     ahead = np.uint64(PREFETCH_AHEAD)
@@ -58,7 +58,7 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
                 _prefetch_lookup(POINT, buf, w, h, nc, mode, uv[k + ahead, 0], uv[k + ahead, 1])
             i, j = point_setup(uv[p, 0], uv[p, 1], w, h, mode)
             for ch in range(nc):
-                out[p, np.uint64(ch)] = texel(tex, i, j, ch, border)
+                out[p, np.uint64(ch)] = texel_flat(buf, 0, w, i, j, nc, ch, border)
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
     else:
@@ -83,7 +83,7 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index):
 
 @njit(**KERNEL)
 def _points_rows(k0, k1, kind, tex, mode, border, uv, out):
-    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False)
+    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False, tex.shape[2], out.shape[1])
 
 
 @njit(parallel=True, **KERNEL)
@@ -98,8 +98,8 @@ def _points(kind, tex, mode, border, uv, out):
 @njit(**KERNEL)
 def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image):
     # flat (H W, C) views, made once per range: a pixel's row and column would cost an integer
-    # division per lookup
-    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, image.shape[2]), idx, k0, k1, True)
+    # division per lookup; a frame's 3 channels as constants (`shade_pixels`)
+    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, 3), idx, k0, k1, True, 3, 3)
 
 
 @njit(parallel=True, **KERNEL)
@@ -120,7 +120,12 @@ def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
 
 
 def shade_pixels(kind: int, texture, uv_image, idx, image):
-    """``image[pixel] = lookup(uv[pixel])`` for flat pixel indices ``idx``; a texture's alpha
-    channel is not written into the 3-channel image."""
-    tex = np.ascontiguousarray(texture.linear[:, :, : image.shape[2]])
-    _pixels(kind, tex, texture.wrap_code, texture.border_linear, uv_image, idx, image)
+    """``image[pixel] = lookup(uv[pixel])`` for flat pixel indices ``idx`` of an (H, W, 3) image,
+    from the texture's `frame_texels` (grey repeated, alpha dropped): the loops run with 3
+    channels as a constant. With the channel counts as variables each channel loop kept its trip
+    count and index arithmetic at run time: the 1024^2 example point and bilinear frames took
+    1.08-1.34x longer (paired runs, the 2-core machine)."""
+    if image.ndim != 3 or image.shape[2] != 3:
+        raise ValueError(f"the footprint-free filters shade (H, W, 3) images, got shape {image.shape}")
+    tex, border = texture.frame_texels()
+    _pixels(kind, tex, texture.wrap_code, border, uv_image, idx, image)

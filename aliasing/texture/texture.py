@@ -44,6 +44,7 @@ class Texture:
     analytic: object = None
     linear: np.ndarray = field(init=False, repr=False)
     _pyramids: dict = field(init=False, repr=False, default_factory=dict)
+    _frame: list = field(init=False, repr=False, default_factory=list)
 
     def __post_init__(self):
         a = np.asarray(self.data)
@@ -122,6 +123,19 @@ class Texture:
         colours = decode(self.analytic.colors, self.encoding)
         c = colours[(i + j) % 2]
         return np.ascontiguousarray(c[..., : self.channels] if c.shape[-1] >= self.channels else np.repeat(c[..., :1], self.channels, -1))
+
+    def frame_texels(self) -> tuple:
+        """(texels (H, W, 3) float32, border (3,) float64): the linear-light texels and border
+        colour as a frame shows them, channel c of a C-channel texture where c < C, else channel 0
+        (grey repeats into RGB, alpha is dropped, as `aliasing.raster.fragments.scatter_rows`
+        writes any filter's colours). An RGB texture's own arrays; any other made once and kept
+        with the texture. The footprint-free filters' frames read these, so their loops run with
+        3 channels as a constant (`aliasing.filters._fused`)."""
+        if not self._frame:
+            pick = [c if c < self.channels else 0 for c in range(3)]
+            texels = self.linear if self.channels == 3 else np.ascontiguousarray(self.linear[:, :, pick])
+            self._frame.extend([texels, self.border_linear[pick]])
+        return self._frame[0], self._frame[1]
 
     @property
     def nbytes(self) -> int:
