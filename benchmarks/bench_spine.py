@@ -1,5 +1,6 @@
 """Spine benchmark: a 1024^2 frame of the example oblique plane (point, bilinear) against OpenGL on
-Mesa llvmpipe, and random bilinear lookups against scipy.ndimage.map_coordinates.
+Mesa llvmpipe, and random bilinear lookups against scipy.ndimage.map_coordinates; with the machine's
+floors for both (the rasterizer's bytes set by memset, the lookups' texels read by a plain loop).
 
 Run: ``python benchmarks/bench_spine.py`` (needs the ``bench`` extra and Mesa's EGL). Each line
 prints this project's time, the peer's time measured in the same run, and the ratio.
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import scipy.ndimage as ndi
+from numba import njit, prange
 
 
 from aliasing.peers import GLRenderer, best_interleaved, best_of
@@ -82,7 +84,26 @@ def raster_stages(size: int, repeats: int):
                 split = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in best.items())
                 print(f"  {threads} thread(s), {'with' if jac else 'without'} Jacobian, {'reused' if reuse else 'new'} memory: "
                       f"{total * 1e3:6.2f} ms ({split})")
+    # the machine's floor for this kernel: the same bytes written by memset (numpy's fill of a byte
+    # view: glibc's, which writes whole cache lines without reading them first), nothing computed
+    buffers = FrameBuffers()
+    rasterize(meshes, scene.camera, jacobian=True, extras=False, depth_test=False, buffers=buffers)
+    scratch = np.zeros(buffers.nbytes(), np.uint8)  # kept memory, as the reused buffers are
+    floor = best_of(lambda: scratch.fill(0), repeats)
+    print(f"  write floor: as many bytes as its buffers ({scratch.size / 1e6:.0f} MB) set by memset in kept memory (one thread), "
+          f"nothing computed: {floor * 1e3:6.2f} ms")
     numba.set_num_threads(full)
+
+
+@njit(parallel=True, cache=True)
+def _gather_floor(tex, uv, out):
+    """The bilinear lookups' memory traffic alone: each lookup's four texels (two rows of the
+    texture, no wrap, no weights) summed, channel 0 only."""
+    h, w = tex.shape[0], tex.shape[1]
+    for k in prange(uv.shape[0]):
+        i = min(np.int64(uv[k, 0] * w), w - 2)
+        j = min(np.int64(uv[k, 1] * h), h - 2)
+        out[k] = tex[j, i, 0] + tex[j, i + 1, 0] + tex[j + 1, i, 0] + tex[j + 1, i + 1, 0]
 
 
 def lookups(n: int, size: int, repeats: int):
@@ -99,8 +120,11 @@ def lookups(n: int, size: int, repeats: int):
 
     ours = best_of(lambda: sample(tex, uv, None), repeats)
     theirs = best_of(peer, repeats)
+    out = np.empty(n)
+    floor = best_of(lambda: _gather_floor(lin, uv, out), repeats)
     print(f"random bilinear lookups, {size}^2 RGB float32 texture, {n} lookups; peer: scipy.ndimage.map_coordinates(order=1, mode='grid-wrap')")
     print(f"  aliasing {n / ours / 1e6:8.2f} M lookups/s   scipy {n / theirs / 1e6:8.2f} M lookups/s   speed-up {theirs / ours:.2f}x")
+    print(f"  gather floor (a plain loop reading each lookup's four texels, no prefetch, no weights): {n / floor / 1e6:8.2f} M lookups/s")
 
 
 def main():
