@@ -13,7 +13,7 @@ from aliasing.frame import Frame
 from aliasing.methods import check_method, check_options, method_names, parse_method, require_method
 from aliasing.raster import Fragments, FrameBuffers, rasterize
 from aliasing.raster.derivatives import quad_jacobian
-from aliasing.raster.fragments import allocator, fill_uncovered, gather_rows, scatter_rows
+from aliasing.raster.fragments import allocator, fill_and_index, fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
 __all__ = ["Frame", "render", "shade", "method_names", "check_method", "own_bilinear", "check_peer_frame"]
@@ -33,13 +33,18 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     """
     desc = get_descriptor(filter_name)
     h, w = fragments.shape
-    image = allocator(buffers)("image", (h, w, 3))
-    fill_uncovered(image, fragments.mask, np.asarray(background, dtype=np.float64))  # every covered pixel is shaded below
+    get = allocator(buffers)
+    image = get("image", (h, w, 3))
+    background = np.asarray(background, dtype=np.float64)
     ids = fragments.object_id
-    if len(textures) > 1 and fragments.mask.any() and int(ids.max()) >= len(textures):
-        raise ValueError(f"shade() needs one texture per object: got {len(textures)} textures for {int(ids.max()) + 1} objects")
+    if len(textures) > 1:
+        fill_uncovered(image, fragments.mask, background)  # every covered pixel is shaded below
+        if fragments.mask.any() and int(ids.max()) >= len(textures):
+            raise ValueError(f"shade() needs one texture per object: got {len(textures)} textures for {int(ids.max()) + 1} objects")
+    else:  # one texture: the background and the covered pixels' indices in one pass
+        covered = fill_and_index(image, fragments.mask, background, get("pixel_indices", (h * w,), np.int64))
     for k, tex in enumerate(textures):
-        idx = fragments.pixel_indices(ids == k if len(textures) > 1 else None)
+        idx = fragments.pixel_indices(ids == k) if len(textures) > 1 else covered
         if not len(idx):
             continue
         # the filter's fused pass where it has one and it applies; else gather -> sample -> scatter

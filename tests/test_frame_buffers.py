@@ -55,3 +55,26 @@ def test_buffers_of_the_wrong_type_are_named():
     scene = _scene("bilinear")
     with pytest.raises(TypeError, match="buffers must be an aliasing.raster.FrameBuffers"):
         render(scene, buffers={})
+
+
+@pytest.mark.parametrize("shape", [(0, 0), (1, 1), (3, 5), (17, 33), (40, 16)])
+def test_fill_and_index_is_fill_uncovered_and_flatnonzero(shape):
+    """The one-texture frame's pass: the background where the mask is False, the covered pixels'
+    flat indices in row-major order, as `fill_uncovered` and numpy's flatnonzero give them, into
+    kept memory or new; an image it cannot write by rows takes the two apart."""
+    from aliasing.raster.fragments import fill_and_index, fill_uncovered
+
+    rng = np.random.default_rng(23)
+    for p in (0.0, 0.4, 1.0):
+        mask = rng.random(shape) < p
+        colour = np.array([0.1, 0.2, 0.3])
+        want = rng.random(shape + (3,))
+        got = want.copy()
+        fill_uncovered(want, mask, colour)
+        kept = np.full(max(1, mask.size) + 3, -7, dtype=np.int64)
+        for out in (kept, None):
+            np.testing.assert_array_equal(fill_and_index(got, mask, colour, out), np.flatnonzero(mask))
+            np.testing.assert_array_equal(got, want)
+        strided = np.repeat(want, 2, axis=2)[:, :, ::2]  # not C-contiguous
+        np.testing.assert_array_equal(fill_and_index(strided, mask, colour), np.flatnonzero(mask))
+        np.testing.assert_array_equal(strided, want)

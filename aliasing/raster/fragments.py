@@ -105,6 +105,56 @@ def gather_jacobian(duv, idx, width, height):
     return out
 
 
+#: Rows per task of `fill_and_index`.
+_INDEX_ROWS = 16
+
+
+def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
+    """`fill_uncovered` and ``np.flatnonzero(mask)`` (int64) in one parallel pass over the mask,
+    the indices written into ``out`` (at least H W int64, e.g. a `FrameBuffers` array, whose
+    first entries are returned; new memory when None). For a one-texture frame: the two apart,
+    numpy's index list single-threaded into new memory, took 2.1 ms of a 1024^2 point frame's
+    12.6 (the 2-core machine)."""
+    h, w = mask.shape
+    if out is None:
+        out = np.empty(h * w, dtype=np.int64)
+    if not (image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous and mask.flags.c_contiguous
+            and out.dtype == np.int64 and out.ndim == 1 and out.size >= h * w):
+        fill_uncovered(image, mask, colour)
+        return np.flatnonzero(mask)
+    n = _fill_rgb_and_index(image.reshape(h, w * 3), mask, np.asarray(colour, dtype=np.float64), out)
+    return out[:n]
+
+
+@njit(cache=True, parallel=True)
+def _fill_rgb_and_index(rows, mask, colour, out):
+    h, w = mask.shape
+    n_bands = (h + _INDEX_ROWS - 1) // _INDEX_ROWS
+    counts = np.zeros(n_bands + 1, dtype=np.int64)
+    for b in prange(n_bands):
+        n = 0
+        for r in range(b * _INDEX_ROWS, min(h, (b + 1) * _INDEX_ROWS)):
+            for c in range(w):
+                n += mask[r, c]
+        counts[b + 1] = n
+    start = np.cumsum(counts)
+    c0, c1, c2 = colour[0], colour[1], colour[2]
+    for b in prange(n_bands):
+        k = start[b]
+        for r in range(b * _INDEX_ROWS, min(h, (b + 1) * _INDEX_ROWS)):
+            ur = np.uint64(r)
+            for c in range(w):
+                if mask[r, c]:
+                    out[k] = r * w + c
+                    k += 1
+                else:
+                    o = np.uint64(3 * c)
+                    rows[ur, o] = c0
+                    rows[ur, o + np.uint64(1)] = c1
+                    rows[ur, o + np.uint64(2)] = c2
+    return start[n_bands]
+
+
 def fill_uncovered(image, mask, colour):
     """image[~mask] = colour, in parallel over rows (numpy's broadcast fill of a 1024^2 RGB
     float64 frame was measured at 8 ms, single-threaded); covered pixels are left to the shader.
@@ -112,7 +162,7 @@ def fill_uncovered(image, mask, colour):
     registers and unsigned indices: 0.39 against 0.91 ms for the per-channel loop (the example
     1024^2 frame, 2 cores, paired); any other image per channel."""
     if image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
-        _fill_rgb(image.reshape(image.shape[0], -1), mask, colour)
+        _fill_rgb(image.reshape(image.shape[0], image.shape[1] * 3), mask, colour)
     else:
         _fill_channels(image, mask, colour)
 
