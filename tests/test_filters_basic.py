@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from aliasing.errors import FilterError
 from aliasing.filters import FilterOptions, filter_names, get_filter
 from aliasing.texture import Texture
+from oracles import wrapped
 
 EPS = np.finfo(np.float64).eps
 
@@ -153,25 +154,13 @@ def test_uv_beyond_the_last_sub_texel_position_is_refused(name):
     assert np.isfinite(get_filter(name)(tex, [[2.0**51 / 1024 / 2, 0.25]], jac)).all()
 
 
-def _wrapped(k, n, mode):
-    """`_oracle_index` over numpy arrays of integers, -1 for the border colour."""
-    if mode == "repeat":
-        return k % n
-    if mode == "mirror":
-        m = k % (2 * n)
-        return np.where(m < n, m, 2 * n - 1 - m)
-    if mode == "clamp":
-        return np.clip(k, 0, n - 1)
-    return np.where((k >= 0) & (k < n), k, -1)
-
-
 def _numpy_lookup(tex, uv, name):
     """point (GL NEAREST) or bilinear (the notes' formula) in plain numpy, texel by texel."""
     h, w = tex.height, tex.width
     lin = tex.linear.astype(np.float64)
 
     def at(i, j):
-        i, j = _wrapped(i, w, tex.wrap), _wrapped(j, h, tex.wrap)
+        i, j = wrapped(i, w, tex.wrap), wrapped(j, h, tex.wrap)
         return np.where(((i < 0) | (j < 0))[:, None], tex.border_linear, lin[np.maximum(j, 0), np.maximum(i, 0)])
 
     if name == "point":

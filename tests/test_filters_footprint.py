@@ -10,6 +10,7 @@ from aliasing.filters import FilterOptions, filter_names, get_filter
 from aliasing.geometry import checker_plane
 from aliasing.raster import rasterize
 from aliasing.texture import Texture, checkerboard
+from oracles import wrapped
 
 FOOTPRINT = ["mip_nearest", "trilinear", "rip", "aniso", "ewa", "sat"]
 
@@ -199,19 +200,6 @@ def test_ewa_weights_are_what_ewa_sample_averages(rng, jac):
     np.testing.assert_allclose(got, want, rtol=0, atol=1e-12)
 
 
-def _wrapped(i, n, wrap):
-    """Texel indices i of a level n texels across, wrapped by numpy (GL 4.6 table 8.20): the
-    oracle for the kernels' `wrap_index`; -1 is the border colour."""
-    if wrap == "repeat":
-        return i % n
-    if wrap == "mirror":
-        k = i % (2 * n)
-        return np.where(k < n, k, 2 * n - 1 - k)
-    if wrap == "clamp":
-        return np.clip(i, 0, n - 1)
-    return np.where((i >= 0) & (i < n), i, -1)
-
-
 @pytest.mark.parametrize("wrap", ["repeat", "mirror", "clamp", "border"])
 @pytest.mark.parametrize("channels", [1, 3, 4])
 def test_ewa_is_its_weighted_texels_in_every_wrap_mode(rng, wrap, channels):
@@ -236,7 +224,7 @@ def test_ewa_is_its_weighted_texels_in_every_wrap_mode(rng, wrap, channels):
         want = np.zeros(channels)
         for e in entries:
             lw, lh = e["size"]
-            si, ti = _wrapped(e["s"], lw, wrap), _wrapped(e["t"], lh, wrap)
+            si, ti = wrapped(e["s"], lw, wrap), wrapped(e["t"], lh, wrap)
             texels = np.where(((si < 0) | (ti < 0))[:, None], np.asarray(tex.border), pyr.level(e["level"])[ti, si])
             want += (e["weight"][:, None] * texels).sum(axis=0)
             # the level's box, and whether the kernel reads it directly
