@@ -91,7 +91,7 @@ def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, n
                 f"{theirs * 1e3:7.1f} ms  ratio {t['ours'] / theirs:6.2f}x")
         if name in ("rip", "aniso", "ewa", "sat"):
             r = t["ours"] / gl_times["aniso16"]
-            line += f"   vs llvmpipe 16x aniso: {r:.3g}x" + (f" ({1 / r:.0f}x faster)" if r < 1 else "")
+            line += f"   vs llvmpipe 16x aniso: {r:.2f}x" + (f" ({1 / r:.1f}x faster)" if r < 1 else "")
         print(line)
     t = best_interleaved({"tri": lambda: render(scene, filter_name="trilinear", buffers=buffers),
                           "ref": lambda: render(scene, filter_name="reference", buffers=buffers)}, rounds=repeats, repeats=2)
