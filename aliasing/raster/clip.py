@@ -27,12 +27,17 @@ def _cut(p: np.ndarray, q: np.ndarray, dp: float, dq: float) -> np.ndarray:
 
 
 def _clip_polygon(poly: list, plane: np.ndarray) -> list:
+    # each vertex's signed distance once (it was computed as an edge's start and again as the
+    # previous edge's end: the same expression, the same value); a polygon inside comes back as it is
+    normal, offset = plane[:3], plane[3]
+    d = [float(normal @ p[:3] + offset) for p in poly]
+    if min(d) >= 0:
+        return poly
     out = []
     n = len(poly)
     for k in range(n):
         p, q = poly[k], poly[(k + 1) % n]
-        dp = float(plane[:3] @ p[:3] + plane[3])
-        dq = float(plane[:3] @ q[:3] + plane[3])
+        dp, dq = d[k], d[(k + 1) % n]
         if dp >= 0:
             out.append(p)
         if (dp >= 0) != (dq >= 0):
