@@ -123,8 +123,9 @@ def shade_pixels(kind: int, texture, uv_image, idx, image):
     """``image[pixel] = lookup(uv[pixel])`` for flat pixel indices ``idx`` of an (H, W, 3) image,
     from the texture's `frame_texels` (grey repeated, alpha dropped): the loops run with 3
     channels as a constant. With the channel counts as variables each channel loop kept its trip
-    count and index arithmetic at run time: the 1024^2 example point and bilinear frames took
-    1.08-1.34x longer (paired runs, the 2-core machine)."""
+    count and index arithmetic at run time: this pass took 1.59x (point) and 1.31x (bilinear)
+    longer on the 1024^2 example frame (paired, the 2-core machine). The lookups' loops (`sample`)
+    keep them as variables: both loops in one kernel doubled its first compile (28 -> 57 s)."""
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"the footprint-free filters shade (H, W, 3) images, got shape {image.shape}")
     tex, border = texture.frame_texels()

@@ -78,8 +78,8 @@ def linear_levels(lam, q):
 @njit(**KERNEL)
 def _pixel_lod_rows(k0, k1, flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
     # rho of the range first, then its logarithms in a second loop over the range (in cache):
-    # with the log2 call in the loop that gathers the Jacobian this pass took 1.3x longer (a 1024^2
-    # frame, paired); the same values either way
+    # with the log2 call in the loop that gathers the Jacobian this pass took 1.20x longer (6.39
+    # against 5.31 ms, the 1024^2 example frame, paired); the same values either way
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], w0, h0)

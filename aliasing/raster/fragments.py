@@ -113,8 +113,8 @@ def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
     """`fill_uncovered` and ``np.flatnonzero(mask)`` (int64) in one parallel pass over the mask,
     the indices written into ``out`` (at least H W int64, e.g. a `FrameBuffers` array, whose
     first entries are returned; new memory when None). For a one-texture frame: the two apart,
-    numpy's index list single-threaded into new memory, took 2.1 ms of a 1024^2 point frame's
-    12.6 (the 2-core machine)."""
+    numpy's index list single-threaded into new memory, took 1.7-1.9 ms of the 1024^2 example
+    frame, this pass 0.75-1.05 ms (the 2-core machine)."""
     h, w = mask.shape
     if out is None:
         out = np.empty(h * w, dtype=np.int64)
