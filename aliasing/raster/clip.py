@@ -31,7 +31,7 @@ def _clip_polygon(poly: list, plane: np.ndarray) -> list:
     # previous edge's end: the same expression, the same value); a polygon inside comes back as it is
     normal, offset = plane[:3], plane[3]
     d = [float(normal @ p[:3] + offset) for p in poly]
-    if min(d) >= 0:
+    if all(x >= 0 for x in d):  # (a NaN distance is not >= 0, as in the loop below)
         return poly
     out = []
     n = len(poly)
