@@ -98,3 +98,18 @@ def test_frame_texels_show_channel_c_or_channel_0_and_are_kept(channels):
     assert texels.dtype == np.float32 and texels.flags.c_contiguous
     assert (texels is tex.linear) == (channels == 3)
     assert tex.frame_texels()[0] is texels
+
+
+@pytest.mark.parametrize("channels", [1, 3, 4])
+def test_a_texture_keeps_its_own_texels(channels):
+    """A texture is a value: writing into the float32 array it was made from afterwards changes
+    neither its texels nor what it built from them (its frame texels, its pyramid), whatever its
+    channel count (the frame texels of grey and RGBA are copies, an RGB texture's are its own)."""
+    data = np.full((8, 8, channels), 0.25, dtype=np.float32)
+    tex = Texture(data)
+    texels, _ = tex.frame_texels()
+    level1 = tex.mip().level(1).copy()
+    data[...] = 0.75
+    assert np.all(tex.linear == 0.25) and np.all(texels == 0.25) and np.all(tex.frame_texels()[0] == 0.25)
+    np.testing.assert_array_equal(tex.mip().level(0), 0.25)
+    np.testing.assert_array_equal(tex.mip().level(1), level1)

@@ -35,6 +35,10 @@ class Texture:
         ground-truth reference integrates it instead of the texels.
 
     Domain and range: ``linear`` is float32, finite; nothing is clipped (HDR values stay).
+
+    A texture is a value: it keeps its own copy of ``data`` (editing the array it was made from
+    changes nothing), and what it builds from its texels and keeps (pyramids, `frame_texels`) is
+    built once. Make a new texture for new texels; do not write into ``data`` or ``linear``.
     """
 
     data: np.ndarray
@@ -61,6 +65,8 @@ class Texture:
             raise TextureError(f"texture sides must be <= {MAX_TEXTURE_SIDE} texels, got {w} x {h}")
         if a.dtype.kind in "ui":
             a = a.astype(np.float64) / np.iinfo(a.dtype).max
+        elif isinstance(self.data, np.ndarray) and np.may_share_memory(a, self.data):
+            a = a.copy()  # a value: what is built from it (pyramids, frame texels) cannot go stale
         if not np.all(np.isfinite(a)):
             raise TextureError("texture data holds NaN or inf texels; every texel must be finite")
         if np.max(np.abs(a)) > MAX_COLOUR:
