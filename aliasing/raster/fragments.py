@@ -116,10 +116,13 @@ def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
     numpy's index list single-threaded into new memory, took 1.7-1.9 ms of the 1024^2 example
     frame, this pass 0.75-1.05 ms (the 2-core machine)."""
     h, w = mask.shape
+    if image.shape[:2] != (h, w):
+        raise ValueError(f"image {image.shape} and mask {mask.shape} must have the same rows and columns")
     if out is None:
         out = np.empty(h * w, dtype=np.int64)
     if not (image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous and mask.flags.c_contiguous
-            and out.dtype == np.int64 and out.ndim == 1 and out.size >= h * w):
+            and mask.dtype == np.bool_ and out.dtype == np.int64 and out.ndim == 1 and out.size >= h * w):
+        # (the pass counts a band's covered pixels by adding the mask's values: bool only)
         fill_uncovered(image, mask, colour)
         return np.flatnonzero(mask)
     n = _fill_rgb_and_index(image.reshape(h, w * 3), mask, np.asarray(colour, dtype=np.float64), out)
