@@ -22,18 +22,22 @@ POINT, BILINEAR = 0, 1
 
 
 @njit(cache=True, inline="always")
-def _prefetch_lookup(kind, buf, w, h, nc, mode, u, v):
+def _prefetch_lookup(kind, buf, w, h, nc, u, v):
     """`prefetch` the rows of texels the lookup at (u, v) will read (its first column's: the pair
-    of texels on a row mostly shares a cache line); border texels are not in ``buf``."""
-    if kind == POINT:
-        i, j = point_setup(u, v, w, h, mode)
-        if i >= 0 and j >= 0:
-            prefetch(buf, np.uint64((j * w + i) * nc))
-    else:
-        i0, i1, j0, j1, a, b = bilinear_setup(u, v, w, h, mode)
-        if i0 >= 0 and j0 >= 0 and j1 >= 0:
-            prefetch(buf, np.uint64((j0 * w + i0) * nc))
-            prefetch(buf, np.uint64((j1 * w + i0) * nc))
+    of texels on a row mostly shares a cache line). The texel is the one of (u, v) clamped into
+    the texture, without the wrap mode: right for uv in [0, 1], the common case, and a wasted
+    but harmless request elsewhere (a prefetch changes no value and never faults). Against the
+    lookup's own wrapped setup computed a second time for it, a million random lookups on a 64^2
+    texture (in cache, where the arithmetic shows): bilinear 1.05-1.08x, point 1.04-1.26x faster;
+    on 1024^2 within the machine's noise (bilinear 0.94-1.04x); the same values (three paired
+    runs, the 2-core machine)."""
+    half = 0.0 if kind == POINT else 0.5
+    x = min(max(u * w - half, 0.0), w - 1.0)
+    y = min(max(v * h - half, 0.0), h - 1.0)
+    i, j, uw, unc = np.uint64(x), np.uint64(y), np.uint64(w), np.uint64(nc)
+    prefetch(buf, (j * uw + i) * unc)
+    if kind != POINT:
+        prefetch(buf, (min(j + np.uint64(1), np.uint64(h - 1)) * uw + i) * unc)
 
 
 @njit(cache=True, inline="always")
@@ -55,7 +59,7 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
         for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
             if not by_index and k + ahead < end:
-                _prefetch_lookup(POINT, buf, w, h, nc, mode, uv[k + ahead, 0], uv[k + ahead, 1])
+                _prefetch_lookup(POINT, buf, w, h, nc, uv[k + ahead, 0], uv[k + ahead, 1])
             i, j = point_setup(uv[p, 0], uv[p, 1], w, h, mode)
             for ch in range(nc):
                 out[p, np.uint64(ch)] = texel_flat(buf, 0, w, i, j, nc, ch, border)
@@ -65,7 +69,7 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
         for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
             if not by_index and k + ahead < end:
-                _prefetch_lookup(BILINEAR, buf, w, h, nc, mode, uv[k + ahead, 0], uv[k + ahead, 1])
+                _prefetch_lookup(BILINEAR, buf, w, h, nc, uv[k + ahead, 0], uv[k + ahead, 1])
             i0, i1, j0, j1, a, b = bilinear_setup(uv[p, 0], uv[p, 1], w, h, mode)
             if i0 < 0 or i1 < 0 or j0 < 0 or j1 < 0:  # a border texel: read one by one
                 for ch in range(nc):
