@@ -1,7 +1,8 @@
-"""Filtering benchmark: MIP build against OpenImageIO, and 1024^2 frames of the example plane for
-the MIP filters against OpenGL's LINEAR_MIPMAP_NEAREST / LINEAR_MIPMAP_LINEAR on Mesa llvmpipe.
+"""Filtering benchmark: MIP build against OpenImageIO, and 1024^2 frames of the example plane (then
+of a plane reaching the horizon) for every filter against the closest mode of OpenGL on Mesa
+llvmpipe (NEAREST ... LINEAR_MIPMAP_LINEAR, and LINEAR_MIPMAP_LINEAR with 16x anisotropy).
 
-Run: ``python benchmarks/bench_filters.py`` (needs the ``bench`` extra). Each line prints this
+Run: ``python benchmarks/bench_filters.py [--no-horizon]`` (needs the ``bench`` extra). Each line prints this
 project's time, the peer's in the same run, and the ratio.
 """
 
@@ -91,7 +92,8 @@ def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, n
                 f"{theirs * 1e3:7.1f} ms  ratio {t['ours'] / theirs:6.2f}x")
         if name in ("rip", "aniso", "ewa", "sat"):
             r = t["ours"] / gl_times["aniso16"]
-            line += f"   vs llvmpipe 16x aniso: {r:.2f}x" + (f" ({1 / r:.1f}x faster)" if r < 1 else "")
+            line += f"   vs llvmpipe 16x aniso: {r:.2f}x" if r >= 0.01 else f"   vs llvmpipe 16x aniso: {r:.2g}x"
+            line += f" ({1 / r:.1f}x faster)" if r < 1 else ""
         print(line)
     t = best_interleaved({"tri": lambda: render(scene, filter_name="trilinear", buffers=buffers),
                           "ref": lambda: render(scene, filter_name="reference", buffers=buffers)}, rounds=repeats, repeats=2)
@@ -99,6 +101,13 @@ def frames(size: int = 1024, repeats: int = 3, obliquity: float | None = None, n
 
 
 if __name__ == "__main__":
+    import argparse
+
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--no-horizon", action="store_true",
+                    help="skip the plane reaching the horizon (llvmpipe's 16x aniso frame of it takes 2-4 min, best of 3)")
+    args = ap.parse_args()
     mip_build()
     frames()
-    frames(obliquity=85.0)
+    if not args.no_horizon:
+        frames(obliquity=85.0)

@@ -1,6 +1,7 @@
 """Spine benchmark: a 1024^2 frame of the example oblique plane (point, bilinear) against OpenGL on
 Mesa llvmpipe, and random bilinear lookups against scipy.ndimage.map_coordinates; with the machine's
-floors for both (the rasterizer's bytes set by memset, the lookups' texels read by a plain loop).
+floors for both (the rasterizer's bytes set by memset; the lookups' texels read by a plain loop, and a
+bare bilinear loop on the same and on an in-cache 64^2 texture, so memory and arithmetic show apart).
 
 Run: ``python benchmarks/bench_spine.py`` (needs the ``bench`` extra and Mesa's EGL). Each line
 prints this project's time, the peer's time measured in the same run, and the ratio.
@@ -9,6 +10,7 @@ prints this project's time, the peer's time measured in the same run, and the ra
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import tomllib
 from pathlib import Path
@@ -106,6 +108,29 @@ def _gather_floor(tex, uv, out):
         out[k] = tex[j, i, 0] + tex[j, i + 1, 0] + tex[j + 1, i, 0] + tex[j + 1, i + 1, 0]
 
 
+@njit(parallel=True, cache=True, error_model="numpy")
+def _bilinear_floor(tex, uv, out):
+    """The arithmetic floor of a bilinear lookup: the notes' formula for 3 channels with repeat
+    wrap only (no other wrap modes, no border colour, no prefetch, no input checks), each
+    lookup written to out (N, 3) float64 as `sample` writes it."""
+    h, w = tex.shape[0], tex.shape[1]
+    buf = tex.reshape(-1)
+    for k in prange(uv.shape[0]):
+        x, y = uv[k, 0] * w - 0.5, uv[k, 1] * h - 0.5
+        fi, fj = math.floor(x), math.floor(y)
+        a, b = x - fi, y - fj
+        i0, j0 = np.int64(fi), np.int64(fj)
+        i1, j1 = i0 + 1, j0 + 1
+        i0 = i0 + w if i0 < 0 else i0
+        j0 = j0 + h if j0 < 0 else j0
+        i1 = i1 - w if i1 >= w else i1
+        j1 = j1 - h if j1 >= h else j1
+        o00, o10, o01, o11 = (j0 * w + i0) * 3, (j0 * w + i1) * 3, (j1 * w + i0) * 3, (j1 * w + i1) * 3
+        w00, w10, w01, w11 = (1 - a) * (1 - b), a * (1 - b), (1 - a) * b, a * b
+        for ch in range(3):
+            out[k, ch] = w00 * buf[o00 + ch] + w10 * buf[o10 + ch] + w01 * buf[o01 + ch] + w11 * buf[o11 + ch]
+
+
 def lookups(n: int, size: int, repeats: int):
     rng = np.random.default_rng(0)
     tex = checkerboard(size, 16)
@@ -122,9 +147,16 @@ def lookups(n: int, size: int, repeats: int):
     theirs = best_of(peer, repeats)
     out = np.empty(n)
     floor = best_of(lambda: _gather_floor(lin, uv, out), repeats)
+    rgb = np.empty((n, 3))
+    arith = best_of(lambda: _bilinear_floor(lin, uv, rgb), repeats)
+    small = checkerboard(64, 16)
+    ours_small = best_of(lambda: sample(small, uv, None), repeats)
+    arith_small = best_of(lambda: _bilinear_floor(small.linear, uv, rgb), repeats)
     print(f"random bilinear lookups, {size}^2 RGB float32 texture, {n} lookups; peer: scipy.ndimage.map_coordinates(order=1, mode='grid-wrap')")
     print(f"  aliasing {n / ours / 1e6:8.2f} M lookups/s   scipy {n / theirs / 1e6:8.2f} M lookups/s   speed-up {theirs / ours:.2f}x")
     print(f"  gather floor (a plain loop reading each lookup's four texels, no prefetch, no weights): {n / floor / 1e6:8.2f} M lookups/s")
+    print(f"  bare bilinear loop (repeat wrap only, no border, no prefetch, no checks): {n / arith / 1e6:8.2f} M lookups/s")
+    print(f"  on a 64^2 texture (in cache: the arithmetic alone): aliasing {n / ours_small / 1e6:8.2f}   bare loop {n / arith_small / 1e6:8.2f} M lookups/s")
 
 
 def main():
