@@ -188,6 +188,19 @@ def test_a_study_says_its_cell_count_and_estimate_before_starting(tmp_path, caps
     assert "1 scenarios x 1 filters = 1 cells, 1 to compute (about 0 s on 1 process)" in err
 
 
+def test_a_report_the_study_cannot_feed_is_refused_before_the_sweep(tmp_path, capsys):
+    """--report on a study that computes none of the report's metrics: one line naming the
+    missing metrics and the fix, and no cell computed (it used to fail after the whole sweep)."""
+    d = json.loads(json.dumps(STUDY))
+    d["metrics"]["compute"] = ["rmse"]
+    p = tmp_path / "s.toml"
+    p.write_text(toml_doc(d))
+    rc, err = run_cli(["study", p, "-o", tmp_path / "r", "-q", "--workers", "1", "--report", tmp_path / "r.html"], capsys)
+    assert rc == 2
+    one_line_error(err, "--report", "aliasing_error, blur", "[metrics] compute")
+    assert not (tmp_path / "r").exists() and not (tmp_path / "r.html").exists()
+
+
 def _children(pid):
     import psutil
 
