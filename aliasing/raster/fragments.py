@@ -164,6 +164,7 @@ def fill_uncovered(image, mask, colour):
     A C-ordered RGB image (every frame's) is written through a flat row view with the colour in
     registers and unsigned indices: 0.39 against 0.91 ms for the per-channel loop (the example
     1024^2 frame, 2 cores, paired); any other image per channel."""
+    colour = np.asarray(colour, dtype=np.float64)  # one compiled signature whatever the caller passes
     if image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
         _fill_rgb(image.reshape(image.shape[0], image.shape[1] * 3), mask, colour)
     else:
