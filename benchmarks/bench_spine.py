@@ -148,6 +148,8 @@ def lookups(n: int, size: int, repeats: int):
     out = np.empty(n)
     floor = best_of(lambda: _gather_floor(lin, uv, out), repeats)
     rgb = np.empty((n, 3))
+    _bilinear_floor(lin, uv, rgb)
+    assert np.array_equal(rgb, sample(tex, uv, None)), "the bare loop must compute the library's values"
     arith = best_of(lambda: _bilinear_floor(lin, uv, rgb), repeats)
     small = checkerboard(64, 16)
     ours_small = best_of(lambda: sample(small, uv, None), repeats)

@@ -80,16 +80,21 @@ def test_fill_and_index_is_fill_uncovered_and_flatnonzero(shape):
         np.testing.assert_array_equal(strided, want)
 
 
-def test_fill_and_index_takes_any_truthy_mask_and_refuses_a_mismatched_image():
+def test_fill_and_index_takes_any_truthy_mask_and_refuses_a_mismatched_image_or_colour():
     """A mask of another dtype (255 for covered) lists each covered pixel once, as flatnonzero
     does (the parallel pass counts a band by adding bool values: it must not see 255); an image
     whose rows and columns are not the mask's is refused by name."""
-    from aliasing.raster.fragments import fill_and_index
+    from aliasing.raster.fragments import fill_and_index, fill_uncovered
 
     mask = np.zeros((4, 6), np.uint8)
     mask[0, 0] = mask[3, 5] = 255
     image = np.ones((4, 6, 3))
     np.testing.assert_array_equal(fill_and_index(image, mask, [0.0, 0.0, 0.0], np.empty(24, np.int64)), [0, 23])
     assert image[0, 1, 0] == 0.0 and image[0, 0, 0] == 1.0
-    with pytest.raises(ValueError, match=r"image \(6, 4, 3\) and mask \(4, 6\)"):
+    with pytest.raises(ValueError, match=r"image \(6, 4, 3\) must be \(H, W, C\) with the mask's \(4, 6\)"):
         fill_and_index(np.ones((6, 4, 3)), mask.astype(bool), [0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"image \(4, 6\) must be \(H, W, C\)"):
+        fill_and_index(np.ones((4, 6)), mask.astype(bool), [0.0, 0.0, 0.0])
+    for fill in (fill_and_index, fill_uncovered):  # the kernels read colour[0..C-1] unchecked
+        with pytest.raises(ValueError, match=r"colour must hold 3 numbers, one per channel of the image, got shape \(2,\)"):
+            fill(np.ones((4, 6, 3)), mask.astype(bool), [0.0, 0.0])

@@ -107,9 +107,11 @@ def test_a_texture_keeps_its_own_texels(channels):
     channel count (the frame texels of grey and RGBA are copies, an RGB texture's are its own)."""
     data = np.full((8, 8, channels), 0.25, dtype=np.float32)
     tex = Texture(data)
+    through_buffer = Texture(memoryview(data))  # not an ndarray, the same memory
     texels, _ = tex.frame_texels()
     level1 = tex.mip().level(1).copy()
     data[...] = 0.75
     assert np.all(tex.linear == 0.25) and np.all(texels == 0.25) and np.all(tex.frame_texels()[0] == 0.25)
+    assert np.all(through_buffer.linear == 0.25) and np.all(through_buffer.data == 0.25)
     np.testing.assert_array_equal(tex.mip().level(0), 0.25)
     np.testing.assert_array_equal(tex.mip().level(1), level1)

@@ -116,8 +116,7 @@ def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
     numpy's index list single-threaded into new memory, took 1.7-1.9 ms of the 1024^2 example
     frame, this pass 0.75-1.05 ms (the 2-core machine)."""
     h, w = mask.shape
-    if image.shape[:2] != (h, w):
-        raise ValueError(f"image {image.shape} and mask {mask.shape} must have the same rows and columns")
+    colour = _check_fill(image, mask, colour)
     if out is None:
         out = np.empty(h * w, dtype=np.int64)
     if not (image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous and mask.flags.c_contiguous
@@ -125,7 +124,7 @@ def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
         # (the pass counts a band's covered pixels by adding the mask's values: bool only)
         fill_uncovered(image, mask, colour)
         return np.flatnonzero(mask)
-    n = _fill_rgb_and_index(image.reshape(h, w * 3), mask, np.asarray(colour, dtype=np.float64), out)
+    n = _fill_rgb_and_index(image.reshape(h, w * 3), mask, colour, out)
     return out[:n]
 
 
@@ -158,13 +157,25 @@ def _fill_rgb_and_index(rows, mask, colour, out):
     return start[n_bands]
 
 
+def _check_fill(image, mask, colour) -> np.ndarray:
+    """The fill's colour as float64 (one compiled signature whatever the caller passes), after
+    refusing an image that is not (H, W, C) over the mask's pixels or a colour that is not C
+    numbers (the kernels do not check bounds)."""
+    colour = np.asarray(colour, dtype=np.float64)
+    if image.ndim != 3 or image.shape[:2] != mask.shape:
+        raise ValueError(f"image {image.shape} must be (H, W, C) with the mask's {mask.shape} rows and columns")
+    if colour.shape != (image.shape[2],):
+        raise ValueError(f"colour must hold {image.shape[2]} numbers, one per channel of the image, got shape {colour.shape}")
+    return colour
+
+
 def fill_uncovered(image, mask, colour):
     """image[~mask] = colour, in parallel over rows (numpy's broadcast fill of a 1024^2 RGB
     float64 frame was measured at 8 ms, single-threaded); covered pixels are left to the shader.
     A C-ordered RGB image (every frame's) is written through a flat row view with the colour in
     registers and unsigned indices: 0.39 against 0.91 ms for the per-channel loop (the example
     1024^2 frame, 2 cores, paired); any other image per channel."""
-    colour = np.asarray(colour, dtype=np.float64)  # one compiled signature whatever the caller passes
+    colour = _check_fill(image, mask, colour)
     if image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
         _fill_rgb(image.reshape(image.shape[0], image.shape[1] * 3), mask, colour)
     else:

@@ -65,8 +65,11 @@ class Texture:
             raise TextureError(f"texture sides must be <= {MAX_TEXTURE_SIDE} texels, got {w} x {h}")
         if a.dtype.kind in "ui":
             a = a.astype(np.float64) / np.iinfo(a.dtype).max
-        elif isinstance(self.data, np.ndarray) and np.may_share_memory(a, self.data):
-            a = a.copy()  # a value: what is built from it (pyramids, frame texels) cannot go stale
+        elif a is self.data or not a.flags.owndata:
+            # a value: what is built from it (pyramids, frame texels) cannot go stale; any array
+            # that is not new memory made here (the caller's array, a view, a memoryview's, a
+            # memmap's) is copied
+            a = a.copy()
         if not np.all(np.isfinite(a)):
             raise TextureError("texture data holds NaN or inf texels; every texel must be finite")
         if np.max(np.abs(a)) > MAX_COLOUR:
