@@ -59,7 +59,9 @@ STUDY_HARD_LIMIT = 2_000_000
 #: Largest ``--samples`` of the reference.
 MAX_REFERENCE_SAMPLES = 1024
 #: Cell crossings and point samples the reference spends on one pixel at most: past it a
-#: sub-scanline is point sampled with fewer samples (8 x 8 pixels of the worst scene: < 1 s).
+#: sub-scanline is point sampled with fewer samples. An 8 x 8 frame with every pixel at the
+#: limit (a plane of 1e6 repeats filling a 120-degree view) took 8 s, ~30 ns a unit, on the
+#: 2-core machine in a slow phase.
 REFERENCE_PIXEL_WORK = 1 << 22
 
 

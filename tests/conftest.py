@@ -7,10 +7,17 @@ import subprocess
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from aliasing.camera import Camera
 from aliasing.geometry import Mesh
 from aliasing.raster import rasterize
+
+
+# property tests draw the same examples on every run and machine (seeded, as every random generator
+# in the tests is): a CI run cannot fail on an example no local run drew, and a failure reproduces
+settings.register_profile("seeded", derandomize=True, database=None)
+settings.load_profile("seeded")
 
 
 def pixel_camera(width=48, height=48, projection="orthographic") -> Camera:

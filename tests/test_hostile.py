@@ -149,7 +149,13 @@ def test_reference_work_is_bounded_for_any_accepted_ratio(reference_compiled, ne
         return
     t0 = time.perf_counter()
     frame = render(scene)
-    assert time.perf_counter() - t0 < 10.0
+    # the reference bounds each pixel's work by REFERENCE_PIXEL_WORK units (cell crossings and
+    # point samples, 30-50 ns each: `aliasing.limits`, `aliasing.reference.CELL_BUDGET`); 200 ns
+    # a unit, four times the dearer, gives 54 s for these 64 pixels. The scenes this guards
+    # against ran for minutes; one within the limits (every pixel at the limit) takes 8 s in the
+    # machine's slow phases and failed the underived 10 s bound this replaced, in CI.
+    bound = 64 * limits.REFERENCE_PIXEL_WORK * 200e-9
+    assert time.perf_counter() - t0 < bound
     assert np.all(np.isfinite(frame.image))
 
 
