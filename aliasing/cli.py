@@ -92,9 +92,9 @@ def _study(args) -> int:
         if Path(args.report).suffix.lower() != ".html":
             raise AliasingError(f"--report must be an .html file, got {args.report!r}")
         check_output(args.report, "--report")
-        from aliasing.report import REQUIRED_METRICS
+        from aliasing.report import REQUIRED_METRICS, missing_metrics
 
-        missing = [m for m in REQUIRED_METRICS if m not in study.metrics]
+        missing = missing_metrics(study.metrics)
         if missing:  # before the sweep: the report would refuse its table only after it
             raise AliasingError(f"--report needs the metrics {', '.join(REQUIRED_METRICS)}; {args.study} lacks {', '.join(missing)}: "
                                 f"add them to its [metrics] compute list, or run the study without --report")

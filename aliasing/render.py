@@ -35,7 +35,6 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     h, w = fragments.shape
     get = allocator(buffers)
     image = get("image", (h, w, 3))
-    background = np.asarray(background, dtype=np.float64)
     ids = fragments.object_id
     if len(textures) > 1:
         fill_uncovered(image, fragments.mask, background)  # every covered pixel is shaded below

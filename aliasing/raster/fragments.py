@@ -119,10 +119,10 @@ def fill_and_index(image, mask, colour, out=None) -> np.ndarray:
     colour = _check_fill(image, mask, colour)
     if out is None:
         out = np.empty(h * w, dtype=np.int64)
-    if not (image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous and mask.flags.c_contiguous
+    if not (image.shape[2] == 3 and image.flags.c_contiguous and mask.flags.c_contiguous
             and mask.dtype == np.bool_ and out.dtype == np.int64 and out.ndim == 1 and out.size >= h * w):
         # (the pass counts a band's covered pixels by adding the mask's values: bool only)
-        fill_uncovered(image, mask, colour)
+        _fill(image, mask, colour)
         return np.flatnonzero(mask)
     n = _fill_rgb_and_index(image.reshape(h, w * 3), mask, colour, out)
     return out[:n]
@@ -175,8 +175,12 @@ def fill_uncovered(image, mask, colour):
     A C-ordered RGB image (every frame's) is written through a flat row view with the colour in
     registers and unsigned indices: 0.39 against 0.91 ms for the per-channel loop (the example
     1024^2 frame, 2 cores, paired); any other image per channel."""
-    colour = _check_fill(image, mask, colour)
-    if image.ndim == 3 and image.shape[2] == 3 and image.flags.c_contiguous:
+    _fill(image, mask, _check_fill(image, mask, colour))
+
+
+def _fill(image, mask, colour):
+    """`fill_uncovered` of arguments `_check_fill` has passed."""
+    if image.shape[2] == 3 and image.flags.c_contiguous:
         _fill_rgb(image.reshape(image.shape[0], image.shape[1] * 3), mask, colour)
     else:
         _fill_channels(image, mask, colour)

@@ -157,12 +157,18 @@ _TABLE_COLUMNS = ("filter", "method", "distance", "obliquity", "rotation", "text
                   "storage_ratio")
 
 
+def missing_metrics(computed) -> list:
+    """The `REQUIRED_METRICS` not among ``computed`` (a study's metric names or a results
+    table's columns): what a report of it would lack."""
+    return [m for m in REQUIRED_METRICS if m not in computed]
+
+
 def _check_table(df, results_dir) -> None:
     """Refuse a results table a report cannot be drawn from: no rows, only the reference, missing
     columns or metrics, metrics with no finite value."""
     import pandas as pd
 
-    missing = [m for m in REQUIRED_METRICS if m not in df.columns]
+    missing = missing_metrics(df.columns)
     if missing:
         raise ReportError(f"the report is built on the metrics {', '.join(REQUIRED_METRICS)}; this study lacks {', '.join(missing)}: "
                           f"add them to the study's [metrics] compute list and run it again")
