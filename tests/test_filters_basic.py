@@ -49,6 +49,18 @@ def test_point_wrap_matches_floor_modulo_oracle(mode, u):
             np.testing.assert_array_equal(got, [i, j, 100 * i + j])
 
 
+@pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp", "border"])
+@pytest.mark.parametrize("n", [1, 2, 5, 8, 12, 64])
+def test_wrap_index_matches_floor_modulo_oracle_in_range_and_out(mode, n):
+    """Every index from -5n to 5n and some far ones, for powers of two (the kernel's forms
+    without a branch on i) and other sizes (its in-range test, then a division)."""
+    from aliasing.texture.wrap import WRAP_MODES, wrap_index
+
+    for k in [*range(-5 * n, 5 * n + 1), -(2**40) - 3, 2**40 + 7, -(2**52), 2**52 - 1]:
+        want = _oracle_index(k, n, mode)
+        assert wrap_index(k, n, WRAP_MODES[mode]) == (-1 if want is None else want), (k, n, mode)
+
+
 @pytest.mark.parametrize("mode", ["repeat", "mirror", "clamp"])
 @pytest.mark.parametrize("u", [-1e6 + 0.5, -EPS, 0.0, 1 - EPS, 1.0])
 def test_bilinear_wrap_matches_floor_modulo_oracle(mode, u):

@@ -33,18 +33,25 @@ def wrap_index(i, n, mode):
     -(1 + a), then (n - 1) - mirror((i mod 2n) - n)); clamp: min(max(i, 0), n - 1); border: i when
     0 <= i < n, else -1.
     """
+    # The forms without a branch on i come first: they hold in range too, and a branch on whether
+    # i is in range, taken one way or the other across a frame, made a 1024^2 trilinear frame's
+    # lookups 1.20x slower (bilinear 1.21x, point 1.12x; the example frame, paired, same values).
+    pow2 = n & (n - 1) == 0
+    if mode == REPEAT and pow2:
+        return i & (n - 1)  # two's-complement AND is the floor modulo
+    if mode == MIRROR and pow2:
+        k = i & (2 * n - 1)
+        return k if k < n else 2 * n - 1 - k
+    if mode == CLAMP:
+        return min(max(i, 0), n - 1)
     if 0 <= i < n:
-        return i  # in range: every mode leaves it alone (the common case, no division)
+        return i  # in range: every mode leaves it alone (no division)
     if mode == REPEAT:
-        if n & (n - 1) == 0:
-            return i & (n - 1)  # power of two: two's-complement AND is the floor modulo
         return i % n  # numba follows Python: the floor modulo, non-negative for n > 0
     if mode == MIRROR:
         k = i % (2 * n)
         return k if k < n else 2 * n - 1 - k
-    if mode == CLAMP:
-        return 0 if i < 0 else (n - 1 if i >= n else i)
-    return i if 0 <= i < n else -1
+    return -1  # border
 
 
 @njit(cache=True, inline="always")
