@@ -10,7 +10,7 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["CHUNK", "KERNEL", "PREFETCH_AHEAD", "n_chunks", "prefetch", "CompileLog", "compile_log"]
+__all__ = ["CHUNK", "KERNEL", "PREFETCH_AHEAD", "n_chunks", "prefetch", "float_bits", "bits_float", "CompileLog", "compile_log"]
 
 #: Pixels per task of the parallel drivers. Each heavy kernel is a serial loop over a range of
 #: pixels (``_*_rows``, its helpers inlined there) and a parallel driver over ranges of CHUNK:
@@ -62,6 +62,31 @@ def prefetch(typingctx, array, index):
         return context.get_dummy_value()
 
     return types.void(array, index), codegen
+
+
+@intrinsic
+def float_bits(typingctx, x):
+    """The IEEE 754 bits of a float64 as an int64 (a bit cast, no instruction: the bits stay in
+    the register, so a loop using it can still become vector code)."""
+    if not (isinstance(x, types.Float) and x.bitwidth == 64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.IntType(64))
+
+    return types.int64(x), codegen
+
+
+@intrinsic
+def bits_float(typingctx, i):
+    """The float64 whose IEEE 754 bits are the int64 ``i`` (`float_bits` undone)."""
+    if not (isinstance(i, types.Integer) and i.bitwidth == 64):
+        return None
+
+    def codegen(context, builder, signature, args):
+        return builder.bitcast(args[0], ir.DoubleType())
+
+    return types.float64(i), codegen
 
 
 @njit(cache=True)

@@ -28,6 +28,34 @@ def test_zero_derivatives_give_the_base_level_and_no_nan():
     assert np.all(lod(np.zeros((3, 2, 2)), FilterOptions()) == 0.0)
 
 
+def test_lod_log2_is_within_an_ulp_of_libm_over_the_whole_range():
+    """The LOD's log2 (`aliasing.filters.lod.log2`, straight-line arithmetic) against
+    ``math.log2``: within one ulp of the result plus 3.9e-16 (its docstring derives the bound),
+    exact at powers of two, and the special values IEEE log2 gives."""
+    from numba import njit
+
+    from aliasing.filters.lod import log2
+
+    @njit
+    def many(x, out):
+        for k in range(x.shape[0]):
+            out[k] = log2(x[k])
+
+    rng = np.random.default_rng(11)
+    x = np.concatenate([np.exp2(rng.uniform(-1074, 1024, 200_000)), rng.uniform(0.5, 2.0, 200_000), 1.0 + rng.uniform(-1e-9, 1e-9, 20_000),
+                        2.0 ** np.arange(-1074, 1024), [5e-324, 2.0**-1022 * 0.75, 1.7976931348623157e308]])
+    x = x[np.isfinite(x) & (x > 0)]
+    got = np.empty_like(x)
+    many(x, got)
+    want = np.array([math.log2(v) for v in x])
+    assert np.all(np.abs(got - want) <= np.spacing(np.abs(want)) + 3.9e-16)
+    np.testing.assert_array_equal(got[-2101:-3], np.arange(-1074, 1024))  # powers of two: exact
+    special = np.array([0.0, -0.0, -1.0, np.inf, np.nan, -np.inf])
+    out = np.empty_like(special)
+    many(special, out)
+    np.testing.assert_array_equal(out, [-np.inf, -np.inf, np.nan, np.inf, np.nan, np.nan])
+
+
 @pytest.mark.parametrize("k", range(0, 7))
 def test_isotropic_scale_two_to_the_k_selects_level_k(k):
     """J = 2^k I gives lambda = k; with a texture whose box levels are known analytically (a

@@ -84,11 +84,13 @@ def _pixel_lod_rows(k0, k1, flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, 
         p = np.uint64(idx[k])
         j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], w0, h0)
         lam[k] = rho_of(j00, j01, j10, j11, rule, 1.0)
+    # (a loop of its own, without the running maximum: a reduction keeps LLVM from making it
+    # vector code; lambda_of's log2 has no call or branch so that it can)
+    for k in range(np.uint64(k0), np.uint64(k1)):
+        lam[k] = min(lambda_of(lam[k], bias, min_lod, max_lod), q)
     top = -math.inf
     for k in range(np.uint64(k0), np.uint64(k1)):
-        lk = min(lambda_of(lam[k], bias, min_lod, max_lod), q)
-        lam[k] = lk
-        top = max(top, lk)
+        top = max(top, lam[k])
     return top
 
 

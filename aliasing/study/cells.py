@@ -22,7 +22,7 @@ from aliasing.render import render
 __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
 
 #: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 8  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes; 7: raster time into reused buffers; 8: ewa weights from a table (colours move by ~1e-7)
+CACHE_VERSION = 9  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes; 7: raster time into reused buffers; 8: ewa weights from a table (colours move by ~1e-7); 9: lambda by a log2 without a libm call (within 1 ulp + 3.9e-16 of the old one)
 
 
 def environment() -> dict:
