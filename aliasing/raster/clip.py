@@ -17,20 +17,19 @@ import numpy as np
 __all__ = ["clip_triangles"]
 
 
-def _cut(p: np.ndarray, q: np.ndarray, dp: float, dq: float) -> np.ndarray:
+def _cut(p: tuple, q: tuple, dp: float, dq: float) -> tuple:
     """Point where the segment p-q crosses the plane, computed from a canonical endpoint order."""
-    if tuple(q) < tuple(p):
+    if q < p:
         p, q, dp, dq = q, p, dq, dp
     t = dp / (dp - dq)
-    out = p + t * (q - p)
-    return out
+    return tuple(pi + t * (qi - pi) for pi, qi in zip(p, q))
 
 
-def _clip_polygon(poly: list, plane: np.ndarray) -> list:
+def _clip_polygon(poly: list, plane: tuple) -> list:
     # each vertex's signed distance once (it was computed as an edge's start and again as the
     # previous edge's end: the same expression, the same value); a polygon inside comes back as it is
-    normal, offset = plane[:3], plane[3]
-    d = [float(normal @ p[:3] + offset) for p in poly]
+    a, b, c, offset = plane
+    d = [a * p[0] + b * p[1] + c * p[2] + offset for p in poly]
     if all(x >= 0 for x in d):  # (a NaN distance is not >= 0, as in the loop below)
         return poly
     out = []
@@ -75,19 +74,22 @@ def clip_triangles(cam_pos: np.ndarray, uv: np.ndarray, planes: np.ndarray, stat
     uv_out = [uv[keep]]
     src_out = [np.nonzero(keep)[0]]
     extra_pos, extra_uv, extra_src = [], [], []
+    # polygons as tuples of Python floats (x, y, z, u, v): a few vertices each, where numpy's
+    # per-call overhead on 5-element arrays made the clipper 0.6 ms of the example frame's setup
+    plane_rows = [tuple(map(float, pl)) for pl in planes]
     for i in np.nonzero(cut)[0]:
-        poly = [np.concatenate([cam_pos[i, k], uv[i, k]]) for k in range(3)]
-        for plane in planes:
+        poly = [tuple(map(float, cam_pos[i, k])) + tuple(map(float, uv[i, k])) for k in range(3)]
+        for plane in plane_rows:
             poly = _clip_polygon(poly, plane)
             if len(poly) < 3:
                 break
         for k in range(1, len(poly) - 1):
-            tri = np.stack([poly[0], poly[k], poly[k + 1]])
-            extra_pos.append(tri[:, :3])
-            extra_uv.append(tri[:, 3:])
+            tri = (poly[0], poly[k], poly[k + 1])
+            extra_pos.append([v[:3] for v in tri])
+            extra_uv.append([v[3:] for v in tri])
             extra_src.append(i)
     if extra_pos:
-        pos_out.append(np.asarray(extra_pos))
-        uv_out.append(np.asarray(extra_uv))
+        pos_out.append(np.asarray(extra_pos, dtype=np.float64))
+        uv_out.append(np.asarray(extra_uv, dtype=np.float64))
         src_out.append(np.asarray(extra_src, dtype=np.int64))
     return np.concatenate(pos_out), np.concatenate(uv_out), np.concatenate(src_out).astype(np.int64)
