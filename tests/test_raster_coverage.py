@@ -184,8 +184,10 @@ def test_z_buffer_keeps_the_nearer_triangle_and_far_plane_discards():
 
 
 def _frames_equal(a, b):
+    """The buffers both frames hold are equal (a frame without a depth test has no depth)."""
     for name in ("mask", "depth", "triangle_id", "object_id", "uv", "duv"):
-        if getattr(a, name) is None and getattr(b, name) is None:
+        if getattr(a, name) is None or getattr(b, name) is None:
+            assert name == "depth" or (getattr(a, name) is None and getattr(b, name) is None), name
             continue
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
 
@@ -220,5 +222,6 @@ def test_span_path_equals_the_per_pixel_path(seed, interpolation):
                 checked = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=True, extras=True, counters=c_checked)
                 span = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=False, extras=False, counters=c_span)
                 _frames_equal(checked, span)
+                assert span.depth is None  # no z-buffer without a depth test
                 assert c_span["pixels_written"] == c_checked["pixels_written"] == span.mask.sum()
                 assert c_span["perspective_pixels"] == c_checked["perspective_pixels"]

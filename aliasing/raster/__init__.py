@@ -49,7 +49,9 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         identity there; rounding aside); False forces it everywhere.
     depth_test : bool
         Compare with the z-buffer; only safe to turn off when no two fragments overlap (the plan
-        decides). Triangles then simply write, last one wins.
+        decides). Triangles then simply write, last one wins, and there is no z-buffer:
+        ``Fragments.depth`` is None (8 of the ~65 bytes a pixel writes; the kernel 1.07-1.09x
+        faster without them).
     counters : dict, optional
         Receives the stage counters: ``triangles``, ``clipped_triangles``, ``perspective_pixels``,
         ``depth_tests``, ``pixels_written``, ``jacobians``.
@@ -86,7 +88,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     # single-threaded fills and first touch of these ~64 MB (1024^2) were measured at 18 ms on the
     # 2-core machine, more than the covering itself
     get = allocator(buffers)
-    depth = get("depth", (h, w))
+    depth = get("depth", (h, w)) if depth_test else np.empty((1, 1))
     tri_out = get("triangle_id", (h, w), np.int32)
     obj_out = get("object_id", (h, w), np.int32)
     uv_out = get("uv", (h, w, 2))
@@ -117,6 +119,6 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
                         pixels_written=int(tot[2]), jacobians=int(tot[2]) if jacobian else 0)
     return Fragments(
-        mask=mask, depth=depth, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
+        mask=mask, depth=depth if depth_test else None, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
         uv=uv_out, duv=duv_out if jacobian else None, bary=bary_out if extras else None,
     )

@@ -19,7 +19,8 @@ class Fragments:
     Attributes
     ----------
     mask : bool (H, W)          pixel centre covered by some triangle
-    depth : (H, W)              z' = n + f - f n / z of the nearest fragment, inf where empty
+    depth : (H, W)              z' = n + f - f n / z of the nearest fragment, inf where empty (None
+                                when rasterized with ``depth_test=False``: no z-buffer)
     z : (H, W)                  camera-space depth z of that fragment, inf where empty (None when
                                 rasterized with ``extras=False``)
     triangle_id : int32 (H, W)  index of the source triangle within its object, -1 where empty

@@ -5,7 +5,8 @@ Read top to bottom: per triangle, (1) set up canonical edge functions and the to
 alpha', (4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv,
 the barycentrics and the exact Jacobian. Rows are split into bands run in parallel; a band owns
 its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
-plan knows) a span is written by a loop without branches, which compiles to SIMD code.
+plan knows) there is no z-buffer to write, and a span is written by a loop without branches,
+which compiles to SIMD code.
 """
 
 from __future__ import annotations
@@ -87,12 +88,11 @@ def _raster_band(
     persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
 ):
     """One band of BAND_ROWS rows, all triangles (serial: the parallel driver runs the bands)."""
-    height, width = depth.shape
+    height, width = mask.shape
     n_tri = sx.shape[0]
     r_lo = band * BAND_ROWS
     r_hi = min(height, r_lo + BAND_ROWS)
     # flat views for the span loops' unsigned indices (`aliasing.jit`, "SIMD")
-    depth_f = depth.reshape(-1)
     tri_f = tri_out.reshape(-1)
     obj_f = obj_out.reshape(-1)
     mask_f = mask.reshape(-1)
@@ -229,7 +229,6 @@ def _raster_band(
                             a2 = 1.0 - a0 - a1
                             zz = a0 * za + a1 * zb + a2 * zc
                             i = ub + k
-                            depth_f[i] = depth_from_z(zz, near, far)
                             tri_f[i] = tid
                             obj_f[i] = oid
                             mask_f[i] = True
@@ -247,7 +246,6 @@ def _raster_band(
                             a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
                             a2 = 1.0 - a0 - a1
                             i = ub + k
-                            depth_f[i] = depth_from_z(a0 * za + a1 * zb + a2 * zc, near, far)
                             tri_f[i] = tid
                             obj_f[i] = oid
                             mask_f[i] = True
@@ -289,8 +287,8 @@ def _raster_band(
                     n_tests += 1
                     if not (zd < depth[r, c]):
                         continue
+                    depth[r, c] = zd
                 n_written += 1
-                depth[r, c] = zd
                 tri_out[r, c] = tri_ids[t]
                 obj_out[r, c] = obj_ids[t]
                 mask[r, c] = True
@@ -328,7 +326,8 @@ def _raster_band(
         for c in range(width):
             if mask[r, c]:
                 continue
-            depth[r, c] = np.inf
+            if depth_test:
+                depth[r, c] = np.inf
             tri_out[r, c] = -1
             obj_out[r, c] = -1
             uv_out[r, c, 0] = 0.0
@@ -362,11 +361,12 @@ def raster_kernel(
     depth_test : compare with the z-buffer (off when the plan knows nothing overlaps)
     counts : (bands, 3) int64 instrumentation per band: pixels interpolated perspective-correctly,
         depth tests made, pixels written
-    Outputs (H, W, ...) : depth z' (inf where empty), camera z, triangle and object ids, uv,
+    Outputs (H, W, ...) : depth z' (inf where empty; written only with ``depth_test``, else it
+    may be a dummy), camera z, triangle and object ids, uv,
     d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics,
     the coverage mask; all may come uninitialised: the kernel writes every pixel.
     """
-    height = depth.shape[0]
+    height = mask.shape[0]
     n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
     for band in prange(n_bands):
         # the band's body is a serial function, the pattern `aliasing.jit` describes (the parfor
