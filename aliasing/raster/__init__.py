@@ -67,7 +67,12 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
     if isinstance(meshes, Mesh):
         meshes = [meshes]
-    check_frame_memory(camera.width, camera.height)
+    h, w = camera.height, camera.width
+    get = allocator(buffers)  # (refuses a buffers= that is not FrameBuffers, by name)
+    if buffers is None or not buffers.holds("uv", (h, w, 2)):
+        # (buffers that hold a frame of this size passed this check for it; reading
+        # /proc/meminfo cost 0.18 ms of every 1024^2 frame of the example plane)
+        check_frame_memory(w, h)
     t0 = time.perf_counter()
     planes = camera.clip_planes(GUARD_BAND_PX)
     all_pos, all_uv, all_tri, all_obj = [], [], [], []
@@ -82,12 +87,10 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         all_uv.append(uv)
         all_tri.append(src.astype(np.int32))
         all_obj.append(np.full(len(src), obj, dtype=np.int32))
-    h, w = camera.height, camera.width
     t1 = time.perf_counter()
     # uninitialised: the kernel writes every pixel, band by band in parallel; numpy's
     # single-threaded fills and first touch of these ~64 MB (1024^2) were measured at 18 ms on the
     # 2-core machine, more than the covering itself
-    get = allocator(buffers)
     depth = get("depth", (h, w)) if depth_test else np.empty((1, 1))
     tri_out = get("triangle_id", (h, w), np.int32)
     obj_out = get("object_id", (h, w), np.int32)

@@ -81,6 +81,12 @@ class FrameBuffers:
             self._arrays[name] = a
         return a
 
+    def holds(self, name: str, shape: tuple, dtype=np.float64) -> bool:
+        """Whether the array ``name`` of this shape and dtype is kept (a frame of this size was
+        made with these buffers before)."""
+        a = self._arrays.get(name)
+        return a is not None and a.shape == tuple(shape) and a.dtype == np.dtype(dtype)
+
     def nbytes(self) -> int:
         return sum(a.nbytes for a in self._arrays.values())
 
