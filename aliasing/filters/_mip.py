@@ -139,16 +139,23 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
             u = uv[p, 0]
             v = uv[p, 1]
             d1, d2, f = linear_levels(lam[k], q)
-            # the trilinear blend (1 - f) level d1 + f level d2 (d2 = d1 where f = 0)
+            # the trilinear blend (1 - f) level d1 + f level d2; level d1 alone where f = 0
             base, w, i0, i1, j0, j1, w00, w10, w01, w11 = level_setup(off, widths, heights, d1, u, v, mode, 1.0 - f)
+            if f == 0.0 and nc == 3 and n_out == 3 and min(min(i0, i1), min(j0, j1)) >= 0:
+                # one level (magnified or clamped: a third of the example frame): its lookup alone,
+                # 1.00-1.29x for the pass (paired), now that the wrap does not branch
+                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
+                out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
+                out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
+                out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
+                continue
             base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)
             if nc == 3 and n_out == 3 and min(min(min(i0, i1), min(j0, j1)), min(min(i02, i12), min(j02, j12))) >= 0:
                 # RGB into RGB, no border texel: both levels' offsets once, no channel loop (the
                 # same sums as level_channel's): 1.06x paired; offsets hoisted in front of a
-                # channel loop were 0.88-0.94x. Both levels are read whatever f is (where f = 0
-                # the second adds four zero products, +0.0: the same value): with no branch on f
-                # and a repeat wrap without branches (`wrap_index`), trilinear pixels took
-                # 19.4-24.4 ms against 23.2-29.7 (1.20x, the 1024^2 example frame, paired)
+                # channel loop were 0.88-0.94x. With a repeat wrap without branches
+                # (`wrap_index`), trilinear pixels took 19.4-24.4 ms against 23.2-29.7 (1.20x, the
+                # 1024^2 example frame, paired)
                 o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
                 q00, q10, q01, q11 = corner_offsets(base2, w2, nc, i02, i12, j02, j12)
                 out[p, 0] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
