@@ -36,7 +36,7 @@ from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import bilinear_in_level
 from aliasing.filters.options import FilterOptions
-from aliasing.filters.lod import column_length, log2
+from aliasing.filters.lod import column_length
 from aliasing.footprint import FootprintShape, texel_jacobian
 from aliasing.texture.wrap import REPEAT, wrap_index
 
@@ -71,7 +71,7 @@ def ewa_lambda(l1, n_levels, bias, min_lod, max_lod):
     """lambda = max(0, (L - 1) + log2(minor) + bias), clamped to [min_lod, min(max_lod, L - 1)] and
     then to the levels there are, [0, L - 1]: a negative min_lod or max_lod (or a bias of -inf)
     gives level 0, as the other MIP filters do, never a level below the pyramid."""
-    lam = (n_levels - 1) + log2(l1) + bias  # (the LOD's log2, `aliasing.filters.lod.log2`)
+    lam = (n_levels - 1) + math.log2(l1) + bias
     lam = min(max(max(lam, 0.0), min_lod), min(max_lod, float(n_levels - 1)))
     return min(max(lam, 0.0), float(n_levels - 1)) if lam == lam else 0.0
 
