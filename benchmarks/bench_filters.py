@@ -106,8 +106,11 @@ if __name__ == "__main__":
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--no-horizon", action="store_true",
                     help="skip the plane reaching the horizon (llvmpipe's 16x aniso frame of it takes 2-4 min, best of 3)")
+    ap.add_argument("--rounds", type=int, default=5,
+                    help="interleaved rounds per filter on the example plane (two frames each; best taken): the machine's "
+                         "noise comes in bursts that three rounds did not always outlast")
     args = ap.parse_args()
     mip_build()
-    frames()
+    frames(repeats=args.rounds)
     if not args.no_horizon:
         frames(obliquity=85.0)
