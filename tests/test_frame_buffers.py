@@ -51,6 +51,25 @@ def test_buffers_are_reused_and_resized():
     assert buffers.nbytes() >= c.uv.nbytes
 
 
+def test_the_memory_check_is_skipped_only_when_every_array_of_the_frame_is_held(monkeypatch):
+    """Buffers that hold every array a frame writes allocate nothing, so its memory check is
+    skipped; buffers kept from a leaner frame (no Jacobian, no z-buffer, no extras) still send a
+    full frame of the same size through the check."""
+    import aliasing.camera
+    from aliasing.errors import CameraError
+
+    scene = _scene("bilinear")
+    meshes = [o.mesh for o in scene.objects]
+    lean, full = FrameBuffers(), FrameBuffers()
+    rasterize(meshes, scene.camera, jacobian=False, extras=False, depth_test=False, buffers=lean)
+    rasterize(meshes, scene.camera, buffers=full)
+    monkeypatch.setattr(aliasing.camera, "available_memory", lambda: 1)  # memory is now short
+    with pytest.raises(CameraError, match="camera.resolution"):
+        rasterize(meshes, scene.camera, buffers=lean)
+    rasterize(meshes, scene.camera, buffers=full)  # nothing new to allocate: not refused
+    rasterize(meshes, scene.camera, jacobian=False, extras=False, depth_test=False, buffers=lean)
+
+
 def test_buffers_of_the_wrong_type_are_named():
     scene = _scene("bilinear")
     with pytest.raises(TypeError, match="buffers must be an aliasing.raster.FrameBuffers"):

@@ -222,6 +222,6 @@ def test_span_path_equals_the_per_pixel_path(seed, interpolation):
                 checked = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=True, extras=True, counters=c_checked)
                 span = rasterize(mesh, camera, interpolation, jacobian=jacobian, depth_test=False, extras=False, counters=c_span)
                 _frames_equal(checked, span)
-                assert span.depth is None  # no z-buffer without a depth test
+                assert span.depth is None and checked.depth is not None  # a z-buffer only with the depth test
                 assert c_span["pixels_written"] == c_checked["pixels_written"] == span.mask.sum()
                 assert c_span["perspective_pixels"] == c_checked["perspective_pixels"]

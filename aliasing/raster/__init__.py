@@ -69,8 +69,13 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         meshes = [meshes]
     h, w = camera.height, camera.width
     get = allocator(buffers)  # (refuses a buffers= that is not FrameBuffers, by name)
-    if buffers is None or not buffers.holds("uv", (h, w, 2)):
-        # (buffers that hold a frame of this size passed this check for it; reading
+    wanted = [("triangle_id", (h, w), np.int32), ("object_id", (h, w), np.int32), ("uv", (h, w, 2), np.float64),
+              ("mask", (h, w), np.bool_)]
+    wanted += [("depth", (h, w), np.float64)] if depth_test else []
+    wanted += [("duv", (h, w, 2, 2), np.float64)] if jacobian else []
+    wanted += [("z", (h, w), np.float64), ("bary", (h, w, 3), np.float64)] if extras else []
+    if buffers is None or not all(buffers.holds(*x) for x in wanted):
+        # (buffers that already hold every array this frame writes allocate nothing; reading
         # /proc/meminfo cost 0.18 ms of every 1024^2 frame of the example plane)
         check_frame_memory(w, h)
     t0 = time.perf_counter()
@@ -91,14 +96,12 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     # uninitialised: the kernel writes every pixel, band by band in parallel; numpy's
     # single-threaded fills and first touch of these ~64 MB (1024^2) were measured at 18 ms on the
     # 2-core machine, more than the covering itself
-    depth = get("depth", (h, w)) if depth_test else np.empty((1, 1))
-    tri_out = get("triangle_id", (h, w), np.int32)
-    obj_out = get("object_id", (h, w), np.int32)
-    uv_out = get("uv", (h, w, 2))
-    duv_out = get("duv", (h, w, 2, 2)) if jacobian else np.empty((1, 1, 2, 2))
-    zcam = get("z", (h, w)) if extras else np.empty((1, 1))
-    bary_out = get("bary", (h, w, 3)) if extras else np.empty((1, 1, 3))
-    mask = get("mask", (h, w), np.bool_)
+    arrays = {name: get(name, shape, dtype) for name, shape, dtype in wanted}
+    depth = arrays.get("depth", np.empty((1, 1)))
+    tri_out, obj_out, uv_out, mask = arrays["triangle_id"], arrays["object_id"], arrays["uv"], arrays["mask"]
+    duv_out = arrays.get("duv", np.empty((1, 1, 2, 2)))
+    zcam = arrays.get("z", np.empty((1, 1)))
+    bary_out = arrays.get("bary", np.empty((1, 1, 3)))
     counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
     t2 = time.perf_counter()
     if not all_pos:  # no mesh: the kernel still fills the empty frame
