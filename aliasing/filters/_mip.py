@@ -55,6 +55,16 @@ def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border):
 
 
 @njit(cache=True, inline="always")
+def _rgb_in_level(buf, base, w, i0, i1, j0, j1, w00, w10, w01, w11):
+    """The three channels of a `level_setup` lookup in an RGB level where no texel is the border:
+    the corner offsets once, then the notes' sum per channel (`bilinear_at`, the same sums as
+    `level_channel`'s). The MIP loops' RGB-into-RGB paths, written without a channel loop."""
+    o00, o10, o01, o11 = corner_offsets(base, w, 3, i0, i1, j0, j1)
+    return (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0), bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1),
+            bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2))
+
+
+@njit(cache=True, inline="always")
 def nearest_level(lam, q):
     """GL LINEAR_MIPMAP_NEAREST: d = 0 if lambda <= 1/2, else ceil(lambda + 1/2) - 1, clamped to q."""
     if lam <= 0.5:
@@ -123,12 +133,11 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
                     out[p, np.uint64(ch)] = level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border)
             else:  # the offsets hoisted out of the channel loop by hand: 1.08-1.17x (paired), and an
                 # RGB texture into an RGB image (every frame's) written without a channel loop: 1.07x
-                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
                 if nc == 3 and n_out == 3:
-                    out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
-                    out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
-                    out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
+                    c0, c1, c2 = _rgb_in_level(buf, base, w, i0, i1, j0, j1, w00, w10, w01, w11)
+                    out[p, 0], out[p, 1], out[p, 2] = c0, c1, c2
                     continue
+                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
                 for ch in range(nc):
                     out[p, np.uint64(ch)] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch)
             for ch in range(nc, n_out):
@@ -144,26 +153,18 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
             if f == 0.0 and nc == 3 and n_out == 3 and min(min(i0, i1), min(j0, j1)) >= 0:
                 # one level (magnified or clamped: a third of the example frame): its lookup alone,
                 # 1.00-1.29x for the pass (paired), now that the wrap does not branch
-                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
-                out[p, 0] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
-                out[p, 1] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
-                out[p, 2] = bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
+                c0, c1, c2 = _rgb_in_level(buf, base, w, i0, i1, j0, j1, w00, w10, w01, w11)
+                out[p, 0], out[p, 1], out[p, 2] = c0, c1, c2
                 continue
             base2, w2, i02, i12, j02, j12, x00, x10, x01, x11 = level_setup(off, widths, heights, d2, u, v, mode, f)
             if nc == 3 and n_out == 3 and min(min(min(i0, i1), min(j0, j1)), min(min(i02, i12), min(j02, j12))) >= 0:
-                # RGB into RGB, no border texel: both levels' offsets once, no channel loop (the
-                # same sums as level_channel's): 1.06x paired; offsets hoisted in front of a
-                # channel loop were 0.88-0.94x. With a repeat wrap without branches
-                # (`wrap_index`), trilinear pixels took 19.4-24.4 ms against 23.2-29.7 (1.20x, the
-                # 1024^2 example frame, paired)
-                o00, o10, o01, o11 = corner_offsets(base, w, nc, i0, i1, j0, j1)
-                q00, q10, q01, q11 = corner_offsets(base2, w2, nc, i02, i12, j02, j12)
-                out[p, 0] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0)
-                             + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 0))
-                out[p, 1] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1)
-                             + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 1))
-                out[p, 2] = (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 2)
-                             + bilinear_at(buf, q00, q10, q01, q11, x00, x10, x01, x11, 2))
+                # RGB into RGB, no border texel: both levels' offsets once, no channel loop: 1.06x
+                # paired; offsets hoisted in front of a channel loop were 0.88-0.94x. With a repeat
+                # wrap without branches (`wrap_index`), trilinear pixels took 19.4-24.4 ms against
+                # 23.2-29.7 (1.20x, the 1024^2 example frame, paired)
+                a0, a1, a2 = _rgb_in_level(buf, base, w, i0, i1, j0, j1, w00, w10, w01, w11)
+                b0, b1, b2 = _rgb_in_level(buf, base2, w2, i02, i12, j02, j12, x00, x10, x01, x11)
+                out[p, 0], out[p, 1], out[p, 2] = a0 + b0, a1 + b1, a2 + b2
                 continue
             if f > 0.0:
                 for ch in range(nc):

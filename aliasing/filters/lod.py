@@ -116,8 +116,7 @@ def log2(x):
     p = p * z + _SERIES[1]
     p = p * z + _SERIES[0]
     r = np.float64(e) + (s * _TWO_OVER_LN2) * p
-    r = -math.inf if x == 0.0 else r
-    return r if 0.0 < x < math.inf else (x if x == math.inf else (r if x == 0.0 else math.nan))
+    return r if 0.0 < x < math.inf else (x if x == math.inf else (-math.inf if x == 0.0 else math.nan))
 
 
 @njit(cache=True, inline="always")
