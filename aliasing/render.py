@@ -35,7 +35,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     h, w = fragments.shape
     get = allocator(buffers)
     image = get("image", (h, w, 3))
-    ids = fragments.object_id
+    ids = fragments.object_id if len(textures) > 1 else None  # (made on first use: one texture needs no ids)
     if len(textures) > 1:
         fill_uncovered(image, fragments.mask, background)  # every covered pixel is shaded below
         if fragments.mask.any() and int(ids.max()) >= len(textures):
@@ -53,10 +53,10 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
             if meshes is None or camera is None:
                 raise ValueError("derivatives='quad' needs the meshes and camera: pass meshes= and camera= to shade()")
             maps = projective_maps(meshes, camera)
-            gtri = global_triangles(fragments.mask, ids, fragments.triangle_id, object_offsets(meshes))
+            gtri = global_triangles(fragments.mask, fragments.object_id, fragments.triangle_id, object_offsets(meshes))
             jac = quad_jacobian(maps, gtri, idx, tex.width, tex.height)
         else:
-            jac = fragments.texel_jacobian(tex.width, tex.height, ids == k)
+            jac = fragments.texel_jacobian(tex.width, tex.height, ids == k if len(textures) > 1 else None)
         kw = {} if diagnostics is None else {"diagnostics": diagnostics}
         colours = desc.sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
@@ -75,7 +75,7 @@ def own_bilinear(scene, fragments: Fragments, *, flip_u: bool = False, flip_v: b
         for k, flip in ((0, flip_u), (1, flip_v)):
             if flip:
                 uv[..., k][fragments.mask] = 1.0 - uv[..., k][fragments.mask]
-        frags = dataclasses.replace(fragments, uv=uv)
+        frags = dataclasses.replace(fragments, uv=uv, jacobian_terms=None)  # (bilinear reads no Jacobian; the terms belong to the unflipped uv)
     from aliasing.filters import FilterOptions
 
     return shade(frags, [scene.textures[o.texture] for o in scene.objects], PLAIN_FILTER, FilterOptions(), scene.render.background)

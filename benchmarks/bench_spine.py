@@ -86,6 +86,11 @@ def raster_stages(size: int, repeats: int):
                 split = ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in best.items())
                 print(f"  {threads} thread(s), {'with' if jac else 'without'} Jacobian, {'reused' if reuse else 'new'} memory: "
                       f"{total * 1e3:6.2f} ms ({split})")
+                if jac:  # the Jacobian is kept as terms (`JacobianTerms`); made into a (H, W, 2, 2) buffer it costs this more
+                    full_duv = best_of(lambda: rasterize(meshes, scene.camera, jacobian=True, extras=False, depth_test=False,
+                                                         buffers=buffers).duv, repeats)
+                    print(f"  {'':10s} and the Jacobian made into a (H, W, 2, 2) buffer as well (Fragments.duv, what the "
+                          f"footprint filters do not need): {full_duv * 1e3:6.2f} ms")
     # the machine's floor for this kernel: the same bytes written by memset (numpy's fill of a byte
     # view: glibc's, which writes whole cache lines without reading them first), nothing computed
     buffers = FrameBuffers()

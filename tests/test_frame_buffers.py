@@ -29,7 +29,10 @@ def test_reused_buffers_give_the_same_frame(name):
     scene = _scene(name)
     fresh = render(scene)
     buffers = FrameBuffers()
-    render(_scene(name, obliquity=10.0), buffers=buffers)  # another frame first: every pixel must be rewritten
+    other = render(_scene(name, obliquity=10.0), buffers=buffers)  # another frame first: every pixel must be rewritten
+    # its ids and Jacobian made too (on first use, into the same buffers): the next frame's must be its own
+    assert other.fragments.object_id is not None and other.fragments.triangle_id is not None
+    other_duv = other.fragments.duv
     reused = render(scene, buffers=buffers)
     assert np.array_equal(fresh.image, reused.image)
     for field in ("mask", "uv", "duv", "triangle_id", "object_id"):
@@ -37,6 +40,8 @@ def test_reused_buffers_give_the_same_frame(name):
         assert (a is None) == (b is None)
         if a is not None:
             assert np.array_equal(a, b), field
+    if other_duv is not None:
+        assert reused.fragments.duv is other_duv, "the Jacobian was made into new memory, not the frame's buffers"
 
 
 def test_buffers_are_reused_and_resized():

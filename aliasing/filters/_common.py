@@ -10,6 +10,9 @@ import numpy as np
 from numba import njit
 
 from aliasing.errors import FilterError
+from aliasing.footprint import texel_jacobian
+from aliasing.raster.fragments import JacobianTerms
+from aliasing.raster.interpolate import uv_jacobian_at
 from aliasing.texture.wrap import texel_coordinate, wrap_index
 
 #: Largest |texel coordinate| a lookup accepts: 2^51, where a double still resolves half a texel.
@@ -64,30 +67,41 @@ def fused_applies(texture, fragments, image, options) -> bool:
     """Whether a filter's fused pass can shade from ``fragments`` into ``image``: the texture's
     channels fit the image, the fragments carry the uv Jacobian, and derivatives are exact (quad
     derivatives need helper pixels the fragments do not hold)."""
-    return texture.channels <= image.shape[2] and fragments.duv is not None and options.derivatives == "exact"
+    return texture.channels <= image.shape[2] and fragments.jacobian_terms is not None and options.derivatives == "exact"
 
 
 def sample_on_row(body, texture, uv, jacobian, options, diagnostics):
     """A filter's public ``sample`` through its fused pass's one body: ``body(texture, uv_image,
-    duv, idx, jw, jh, image, options, diagnostics)`` run on a 1 x N "image" with the Jacobian
-    already in texels (scale 1), so the public lookup equals the fused one by construction.
+    jac, idx, jw, jh, image, options, diagnostics)`` run on a 1 x N "image" with the Jacobian
+    already in texels (scale 1, `JacobianTerms.explicit`: ``jac`` the terms' kernel tuple), so
+    the public lookup equals the fused one by construction.
     Returns (colours (N, C), what ``body`` returns)."""
     uv, jac = check_inputs(texture, uv, jacobian)
     n = len(uv)
     out = np.empty((1, n, texture.channels))
-    res = body(texture, uv.reshape(1, n, 2), jac.reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options, diagnostics)
+    res = body(texture, uv.reshape(1, n, 2), JacobianTerms.explicit(jac).args(), np.arange(n, dtype=np.int64), 1.0, 1.0, out, options,
+               diagnostics)
     return out[0], res
 
 
 def shade_fused(body, texture, fragments, idx, image, options, diagnostics) -> bool:
     """A filter's fused pass: ``body`` (`sample_on_row`'s) writes ``image`` at the flat pixel
     indices ``idx`` with uv and the Jacobian read in place from the fragments (no gathered
-    arrays, the Jacobian scaled to texels on the fly); False, doing nothing, where
+    arrays, the Jacobian made from its terms and scaled to texels on the fly); False, doing nothing, where
     `fused_applies` says it does not apply."""
     if not fused_applies(texture, fragments, image, options):
         return False
-    body(texture, fragments.uv, fragments.duv, idx, float(texture.width), float(texture.height), image, options, diagnostics)
+    body(texture, fragments.uv, fragments.jacobian_terms.args(), idx, float(texture.width), float(texture.height), image, options, diagnostics)
     return True
+
+
+@njit(cache=True, inline="always")
+def pixel_jacobian(jac, uv, p, jw, jh):
+    """J (j00, j01, j10, j11) in texels per pixel at flat pixel p: the exact uv Jacobian made from
+    the terms ``jac`` (`JacobianTerms.args`) and the pixel's uv (``uv`` the flat (P, 2) view),
+    the u row times jw, the v row times jh. Every footprint filter's kernels read J this way."""
+    a, b, c, d = uv_jacobian_at(jac, uv, p)
+    return texel_jacobian(a, b, c, d, jw, jh)
 
 
 @njit(cache=True, inline="always")

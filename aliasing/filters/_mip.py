@@ -8,10 +8,9 @@ from functools import partial
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_at, bilinear_setup, bilinear_weights, corner_offsets, sample_on_row, shade_fused, texel_flat
+from aliasing.filters._common import bilinear_at, bilinear_setup, bilinear_weights, corner_offsets, pixel_jacobian, sample_on_row, shade_fused, texel_flat
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
-from aliasing.footprint import texel_jacobian
 from aliasing.filters.options import FilterOptions
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
@@ -86,13 +85,13 @@ def linear_levels(lam, q):
 
 
 @njit(**KERNEL)
-def _pixel_lod_rows(k0, k1, flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
+def _pixel_lod_rows(k0, k1, jac, uv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam):
     # rho of the range first, then its logarithms in a second loop over the range (in cache):
     # with the log2 call in the loop that gathers the Jacobian this pass took 1.20x longer (6.39
     # against 5.31 ms, the 1024^2 example frame, paired); the same values either way
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], w0, h0)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, w0, h0)
         lam[k] = rho_of(j00, j01, j10, j11, rule, 1.0)
     # (a loop of its own, without the running maximum: a reduction keeps LLVM from making it
     # vector code; lambda_of's log2 has no call or branch so that it can)
@@ -105,15 +104,15 @@ def _pixel_lod_rows(k0, k1, flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, 
 
 
 @njit(parallel=True, **KERNEL)
-def _pixel_lods(duv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam, tops):
-    """lambda (clamped to q) for flat pixel indices straight from the (H, W, 2, 2) uv Jacobian
-    buffer, scaled to texels per pixel on the fly: no (N, 2, 2) copy. ``tops[c]``: the largest
+def _pixel_lods(jac, uv_image, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam, tops):
+    """lambda (clamped to q) for flat pixel indices straight from the uv Jacobian's terms and the
+    (H, W, 2) uv buffer, scaled to texels per pixel on the fly: no (N, 2, 2) copy. ``tops[c]``: the largest
     lambda of range c (the frame's coarsest level without another pass over lambda: numpy's max
     of a 1024^2 frame's lambda, single-threaded, was 0.3 ms of a 17 ms frame)."""
-    flat = duv.reshape(-1, 2, 2)
+    uv = uv_image.reshape(-1, 2)
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        tops[c] = _pixel_lod_rows(c * CHUNK, min(n, (c + 1) * CHUNK), flat, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam)
+        tops[c] = _pixel_lod_rows(c * CHUNK, min(n, (c + 1) * CHUNK), jac, uv, idx, w0, h0, rule, bias, min_lod, max_lod, q, lam)
 
 
 @njit(**KERNEL)
@@ -193,16 +192,16 @@ def top_level(lam_max: float, q: int) -> int:
     return min(q, int(math.floor(lam_max)) + 1)
 
 
-def _shade_mip(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics, *, nearest: bool):
+def _shade_mip(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics, *, nearest: bool):
     """The one body of `sample_mip` and `shade_pixels_mip` (`aliasing.filters._common.sample_on_row`,
-    `shade_fused`): lambda from the uv Jacobian buffer scaled by (jw, jh) in place, then the
+    `shade_fused`): lambda from the uv Jacobian's terms (`JacobianTerms`) scaled by (jw, jh) in place, then the
     lookups written into ``image`` at the flat pixel indices ``idx``. Only the levels the frame
     touches (up to the coarsest lambda asks for) are built. Returns lambda."""
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
     lam = np.empty(len(idx))
     tops = np.empty(n_chunks(len(idx)))
-    _pixel_lods(duv, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam, tops)
+    _pixel_lods(jac, uv_image, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam, tops)
     buf, off, widths, heights = _packed_for(pyr, tops, nearest)
     _mip_pixels(buf, off, widths, heights, texture.channels, uv_image, idx, lam, texture.wrap_code, texture.border_linear, nearest, image)
     _diagnose(diagnostics, lam, q, nearest)

@@ -26,8 +26,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
-from aliasing.footprint import FootprintShape, UNIT_SQUARE, texel_jacobian
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel, pixel_jacobian
+from aliasing.footprint import FootprintShape, UNIT_SQUARE
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import level_channel, level_setup, levels_read, linear_levels, top_level
@@ -38,13 +38,13 @@ __all__ = ["sample", "shade_pixels", "probe_setup", "probe_offset", "DESCRIPTOR"
 
 
 @njit(parallel=True, **KERNEL)
-def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
-    """lambda, probe count and anisotropy for flat pixel indices straight from the (H, W, 2, 2)
-    Jacobian buffer, scaled by (jw, jh) to texels per pixel on the fly."""
-    flat = duv.reshape(-1, 2, 2)
+def _aniso_lods(jac, uv_image, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, lam_out, n_out, ratio_out):
+    """lambda, probe count and anisotropy for flat pixel indices straight from the Jacobian's
+    terms and the (H, W, 2) uv buffer, scaled by (jw, jh) to texels per pixel on the fly."""
+    uv = uv_image.reshape(-1, 2)
     for k in prange(idx.shape[0]):
         p = np.uint64(idx[k])
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, jw, jh)
         n, pmax, pmin, _, _ = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         lam_out[k] = min(lambda_of(pmax / n, bias, min_lod, max_lod), q)
         n_out[k] = n
@@ -52,8 +52,7 @@ def _aniso_lods(duv, idx, jw, jh, rule, max_aniso, bias, min_lod, max_lod, q, la
 
 
 @njit(**KERNEL)
-def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
-    flat = duv.reshape(-1, 2, 2)
+def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, jac, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
     uv, out, px = flat_views(uv_image, image)
     first = np.zeros(4)  # scratch, once per range: allocating per pixel cost 30% of the frame
     # unsigned indices; each probe's trilinear lookup, (1 - f) level d1 + f level d2 (d2 not read
@@ -62,7 +61,7 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
         p_ = np.uint64(idx[k])
         for ch in range(nc):
             px[ch] = 0.0
-        j00, j01, j10, j11 = texel_jacobian(flat[p_, 0, 0], flat[p_, 0, 1], flat[p_, 1, 0], flat[p_, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p_, jw, jh)
         n, _, _, ax, ay = probe_setup(j00, j01, j10, j11, rule, max_aniso)
         d1, d2, f = linear_levels(lam[k], q)
         u0 = uv[p_, 0]
@@ -88,14 +87,14 @@ def _aniso_rows(k0, k1, buf, off, widths, heights, nc, q, w0, h0, uv_image, duv,
 
 
 @njit(parallel=True, **KERNEL)
-def _aniso_kernel(buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
+def _aniso_kernel(buf, off, widths, heights, nc, q, w0, h0, uv_image, jac, idx, jw, jh, rule, max_aniso, lam, mode, border, image):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _aniso_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, q, w0, h0, uv_image, duv, idx, jw, jh, rule,
+        _aniso_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, q, w0, h0, uv_image, jac, idx, jw, jh, rule,
                     max_aniso, lam, mode, border, image)
 
 
-def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
+def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):
     """The one body of `sample` and `shade_pixels`: levels and probe counts from the Jacobian
     buffer, then the probes' mean written into ``image`` at the flat pixel indices ``idx``."""
     pyr = texture.mip(options.linear_light)
@@ -105,10 +104,10 @@ def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
     lam = np.empty(n)
     probes = np.empty(n, dtype=np.int64)
     ratio = np.empty(n)
-    _aniso_lods(duv, idx, jw, jh, rule, options.max_aniso, options.lod_bias, options.min_lod, options.max_lod, float(q), lam, probes, ratio)
+    _aniso_lods(jac, uv_image, idx, jw, jh, rule, options.max_aniso, options.lod_bias, options.min_lod, options.max_lod, float(q), lam, probes, ratio)
     top = 0 if not n else top_level(lam.max(), q)
     buf, off, widths, heights = pyr.packed(top)  # only the levels this frame touches
-    _aniso_kernel(buf, off, widths, heights, texture.channels, min(q, top), float(texture.width), float(texture.height), uv_image, duv, idx,
+    _aniso_kernel(buf, off, widths, heights, texture.channels, min(q, top), float(texture.width), float(texture.height), uv_image, jac, idx,
                   jw, jh, rule, options.max_aniso, lam, texture.wrap_code, texture.border_linear, image)
     if diagnostics is not None:
         diagnostics.update(lod=lam, anisotropy=ratio, probes=probes, texels=probes * 4 * levels_read(lam, q))

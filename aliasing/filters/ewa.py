@@ -31,13 +31,13 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel_flat
+from aliasing.filters._common import check_inputs, sample_on_row, shade_fused, texel_flat, pixel_jacobian
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import bilinear_in_level
 from aliasing.filters.options import FilterOptions
 from aliasing.filters.lod import column_length
-from aliasing.footprint import FootprintShape, texel_jacobian
+from aliasing.footprint import FootprintShape
 from aliasing.texture.wrap import REPEAT, wrap_index
 
 __all__ = ["sample", "shade_pixels", "weights", "ALPHA", "DESCRIPTOR"]
@@ -235,9 +235,8 @@ def _ewa_level(buf, off, widths, heights, nc, lev, s, t, d0s, d0t, d1s, d1t, mod
 
 
 @njit(**KERNEL)
-def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
+def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, jac, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode,
               border, image, record, lam_out, ratio_out, texels_out):
-    flat = duv.reshape(-1, 2, 2)
     uv = uv_image.reshape(-1, 2)
     out = image.reshape(-1, image.shape[2])
     q = widths.shape[0] - 1  # the coarsest level packed
@@ -245,7 +244,7 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
         p = np.uint64(idx[k])
         u = uv[p, 0]
         v = uv[p, 1]
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, jw, jh)
         d0s, d0t, d1s, d1t, l1, ratio = ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)
         if l1 == 0.0:
             lam = 0.0
@@ -292,37 +291,37 @@ def _ewa_rows(k0, k1, buf, off, widths, heights, nc, n_levels, uv_image, duv, id
 
 
 @njit(parallel=True, **KERNEL)
-def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border,
+def _ewa_kernel(buf, off, widths, heights, nc, n_levels, uv_image, jac, idx, jw, jh, w0, h0, max_aniso, bias, min_lod, max_lod, mode, border,
                 image, record, lam_out, ratio_out, texels_out):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, n_levels, uv_image, duv, idx, jw, jh, w0, h0, max_aniso,
+        _ewa_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, n_levels, uv_image, jac, idx, jw, jh, w0, h0, max_aniso,
                   bias, min_lod, max_lod, mode, border, image, record, lam_out, ratio_out, texels_out)
 
 
 @njit(**KERNEL)
-def _minor_axis_rows(k0, k1, flat, idx, jw, jh, w0, h0, max_aniso):
+def _minor_axis_rows(k0, k1, jac, uv, idx, jw, jh, w0, h0, max_aniso):
     top = 0.0
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, jw, jh)
         top = max(top, ewa_axes(j00, j01, j10, j11, w0, h0, max_aniso)[4])  # the kernel's minor axis, the same bits
     return top
 
 
 @njit(parallel=True, **KERNEL)
-def _minor_axes(duv, idx, jw, jh, w0, h0, max_aniso, tops):
+def _minor_axes(jac, uv_image, idx, jw, jh, w0, h0, max_aniso, tops):
     """``tops[c]``: the largest minor axis (in (s, t) units, at least major / max_aniso) of range
     c of the pixels, what sets the coarsest level a frame can ask for; each range's largest
     kept as `aliasing.filters._mip`'s LOD pass keeps its largest lambda, no per-pixel array."""
-    flat = duv.reshape(-1, 2, 2)
+    uv = uv_image.reshape(-1, 2)
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        tops[c] = _minor_axis_rows(c * CHUNK, min(n, (c + 1) * CHUNK), flat, idx, jw, jh, w0, h0, max_aniso)
+        tops[c] = _minor_axis_rows(c * CHUNK, min(n, (c + 1) * CHUNK), jac, uv, idx, jw, jh, w0, h0, max_aniso)
 
 
-def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
-    """The one body of `sample` and `shade_pixels`: EWA from the uv and Jacobian buffers in place,
+def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):
+    """The one body of `sample` and `shade_pixels`: EWA from the uv buffer and the Jacobian's terms in place,
     written into ``image`` at the flat pixel indices ``idx``."""
     pyr = texture.mip(options.linear_light)
     L = pyr.n_levels
@@ -331,7 +330,7 @@ def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
     # the coarsest level any pixel can ask for: the kernel's own lambda of the largest minor axis
     # (lambda grows with it; a zero axis reads level 0)
     tops = np.zeros(n_chunks(n))
-    _minor_axes(duv, idx, jw, jh, w0, h0, float(options.max_aniso), tops)
+    _minor_axes(jac, uv_image, idx, jw, jh, w0, h0, float(options.max_aniso), tops)
     minor = float(tops.max()) if n else 0.0
     lam_top = ewa_lambda(minor, L, options.lod_bias, options.min_lod, options.max_lod) if minor > 0.0 else 0.0
     top = int(min(L - 1, math.floor(lam_top) + 1))
@@ -341,7 +340,7 @@ def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
     lam = np.empty(m)
     ratio = np.empty(m)
     texels = np.empty(m, dtype=np.int64)
-    _ewa_kernel(buf, off, widths, heights, texture.channels, L, uv_image, duv, idx, jw, jh, w0, h0, options.max_aniso, options.lod_bias,
+    _ewa_kernel(buf, off, widths, heights, texture.channels, L, uv_image, jac, idx, jw, jh, w0, h0, options.max_aniso, options.lod_bias,
                 options.min_lod, options.max_lod, texture.wrap_code, texture.border_linear, image, record, lam, ratio, texels)
     if record:
         diagnostics.update(lod=lam, anisotropy=ratio, texels=texels)

@@ -30,8 +30,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
-from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents, texel_jacobian
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel, pixel_jacobian
+from aliasing.footprint import UNIT_SQUARE, FootprintShape, box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import level_channel, level_setup, levels_read, linear_levels, top_level
@@ -42,13 +42,13 @@ __all__ = ["sample", "shade_pixels", "rip_lods", "DESCRIPTOR"]
 
 
 @njit(parallel=True, **KERNEL)
-def _rip_lods(duv, idx, jw, jh, bias, min_lod, max_lod, qu, qv, out):
-    """(lambda_u, lambda_v) for flat pixel indices straight from the (H, W, 2, 2) Jacobian buffer,
-    scaled by (jw, jh) to texels per pixel on the fly."""
-    flat = duv.reshape(-1, 2, 2)
+def _rip_lods(jac, uv_image, idx, jw, jh, bias, min_lod, max_lod, qu, qv, out):
+    """(lambda_u, lambda_v) for flat pixel indices straight from the Jacobian's terms and the
+    (H, W, 2) uv buffer, scaled by (jw, jh) to texels per pixel on the fly."""
+    uv = uv_image.reshape(-1, 2)
     for k in prange(idx.shape[0]):
         p = np.uint64(idx[k])
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, jw, jh)
         ru, rv = box_extents(j00, j01, j10, j11)
         out[k, 0] = min(lambda_of(ru, bias, min_lod, max_lod), qu)
         out[k, 1] = min(lambda_of(rv, bias, min_lod, max_lod), qv)
@@ -100,13 +100,13 @@ def _rip_kernel(buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, m
         _rip_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, mode, border, image)
 
 
-def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):
+def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):
     """The one body of `sample` and `shade_pixels`: levels from the Jacobian buffer, then lookups
     written into ``image`` at the flat pixel indices ``idx``."""
     pyr = texture.rip(options.linear_light)
     qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1
     lam = np.empty((len(idx), 2))
-    _rip_lods(duv, idx, jw, jh, options.lod_bias, options.min_lod, options.max_lod, float(qu), float(qv), lam)
+    _rip_lods(jac, uv_image, idx, jw, jh, options.lod_bias, options.min_lod, options.max_lod, float(qu), float(qv), lam)
     top_i = 0 if not len(lam) else top_level(lam[:, 0].max(), qu)
     top_j = 0 if not len(lam) else top_level(lam[:, 1].max(), qv)
     buf, off, widths, heights = pyr.packed(top_i, top_j)

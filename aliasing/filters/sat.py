@@ -31,8 +31,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel
-from aliasing.footprint import box_extents, texel_jacobian
+from aliasing.filters._common import flat_views, sample_on_row, shade_fused, write_pixel, pixel_jacobian
+from aliasing.footprint import box_extents
 from aliasing.filters.descriptor import FilterDescriptor
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.texture.sat import SummedAreaTable
@@ -157,17 +157,16 @@ def _box_clamped(t, x0, x1, y0, y1, ch, border_mode, border):
 
 
 @njit(**KERNEL)
-def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
-    """Pixels idx[k0:k1] of ``image`` (H, W, C'), uv and the uv Jacobian read in place from the
-    (H, W, 2) and (H, W, 2, 2) buffers, the Jacobian scaled by (jw, jh) to texels per pixel."""
-    flat = duv.reshape(-1, 2, 2)
+def _sat_rows(k0, k1, t, offset, nc, uv_image, jac, idx, jw, jh, w0, h0, mode, border, image, texels):
+    """Pixels idx[k0:k1] of ``image`` (H, W, C'), uv read in place from the (H, W, 2) buffer and
+    the uv Jacobian made from its terms, scaled by (jw, jh) to texels per pixel."""
     periodic = mode != CLAMP and mode != BORDER
     uv, out, px = flat_views(uv_image, image)
     h0t = t.shape[0] - 1
     w0t = t.shape[1] - 1
     for k in range(np.uint64(k0), np.uint64(k1)):
         p = np.uint64(idx[k])  # unsigned (`aliasing.jit`)
-        j00, j01, j10, j11 = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1], jw, jh)
+        j00, j01, j10, j11 = pixel_jacobian(jac, uv, p, jw, jh)
         # the rectangle in the table's texel units (the base level's, scaled to the period)
         cx = uv[p, 0] * w0
         cy = uv[p, 1] * h0
@@ -201,16 +200,16 @@ def _sat_rows(k0, k1, t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, b
 
 
 @njit(parallel=True, **KERNEL)
-def _sat_kernel(t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels):
+def _sat_kernel(t, offset, nc, uv_image, jac, idx, jw, jh, w0, h0, mode, border, image, texels):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, nc, uv_image, duv, idx, jw, jh, w0, h0, mode, border, image, texels)
+        _sat_rows(c * CHUNK, min(n, (c + 1) * CHUNK), t, offset, nc, uv_image, jac, idx, jw, jh, w0, h0, mode, border, image, texels)
 
 
-def _shade(texture, uv_image, duv, idx, jw, jh, image, options, diagnostics):  # (a box has no options)
+def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):  # (a box has no options)
     sat = table_for(texture)
     texels = np.empty(len(idx), dtype=np.int64)
-    _sat_kernel(sat.table, sat.offset, texture.channels, uv_image, duv, idx, jw, jh, float(texture.width), float(texture.height),
+    _sat_kernel(sat.table, sat.offset, texture.channels, uv_image, jac, idx, jw, jh, float(texture.width), float(texture.height),
                 texture.wrap_code, texture.border_linear - sat.offset, image, texels)
     if diagnostics is not None:
         diagnostics.update(texels=texels)

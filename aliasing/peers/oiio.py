@@ -88,7 +88,7 @@ def draw(scene, mode: str, fragments, options) -> PeerImage:
     from aliasing.components import require
 
     require("oiio")
-    if fragments.duv is None:
+    if fragments.jacobian_terms is None:
         raise FilterError("oiio: methods need the fragments' Jacobian (rasterize with jacobian=True; render() plans it)")
     mip, _, interp = mode.partition("-")
     t0 = time.perf_counter()

@@ -3,7 +3,8 @@
 Pipeline per object: world to camera space, clip against the near plane and a guard band (camera
 space, before any division by z), project with x' = h x / z, y' = h y / z, then the compiled kernel
 (`aliasing.raster.kernel`) covers pixel centres with a top-left rule, depth-tests on z' and
-interpolates (u, v) perspective-correctly with the notes' formula, together with the exact Jacobian.
+interpolates (u, v) perspective-correctly with the notes' formula; the exact Jacobian is kept as
+per-triangle terms and the per-pixel depth (`JacobianTerms`), made per pixel where it is read.
 """
 
 from __future__ import annotations
@@ -16,10 +17,10 @@ from aliasing.camera import Camera, check_frame_memory
 from aliasing.errors import SceneError
 from aliasing.geometry.mesh import Mesh
 from aliasing.raster.clip import clip_triangles
-from aliasing.raster.fragments import Fragments, FrameBuffers, allocator
-from aliasing.raster.kernel import BAND_ROWS, raster_kernel
+from aliasing.raster.fragments import Fragments, FrameBuffers, JacobianTerms, allocator
+from aliasing.raster.kernel import BAND_ROWS, jacobian_terms, raster_kernel
 
-__all__ = ["rasterize", "Fragments", "FrameBuffers", "INTERPOLATIONS", "GUARD_BAND_PX"]
+__all__ = ["rasterize", "Fragments", "FrameBuffers", "JacobianTerms", "INTERPOLATIONS", "GUARD_BAND_PX"]
 
 INTERPOLATIONS = ("perspective", "affine")
 
@@ -41,9 +42,11 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         "affine" interpolates (u, v) with the screen-space barycentrics alpha' (the distortion the
         notes show); depth is always perspective-correct.
     jacobian : bool
-        Compute ``Fragments.duv`` (else it is None): filters that ignore the footprint skip it.
+        Compute the exact uv Jacobian's terms, ``Fragments.jacobian_terms`` (per pixel the depth
+        ``Fragments.z``; ``Fragments.duv`` made from them on first use), else both are None:
+        filters that ignore the footprint skip it.
     extras : bool
-        Compute ``Fragments.z`` and ``Fragments.bary`` (else None).
+        Compute ``Fragments.z`` and ``Fragments.bary`` (else None, z kept with the Jacobian).
     perspective_auto : bool
         Skip the perspective correction for triangles whose three depths are equal (it is the
         identity there; rounding aside); False forces it everywhere.
@@ -58,7 +61,8 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     timings : dict, optional
         Receives the stage times in seconds: ``setup`` (camera space, clipping, projection),
         ``allocate`` (the output buffers, uninitialised), ``kernel`` (filling, covering,
-        interpolating, the coverage mask: the first touch of the buffers' memory is paid here).
+        interpolating, the coverage mask: the first touch of the buffers' memory is paid here;
+        the triangles' Jacobian terms are part of ``setup``).
     buffers : FrameBuffers, optional
         Write the fragments into this reused memory instead of new arrays (no page faults after
         the first frame); the returned fragments are overwritten by the next frame made with it.
@@ -69,11 +73,11 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         meshes = [meshes]
     h, w = camera.height, camera.width
     get = allocator(buffers)  # (refuses a buffers= that is not FrameBuffers, by name)
-    wanted = [("triangle_id", (h, w), np.int32), ("object_id", (h, w), np.int32), ("uv", (h, w, 2), np.float64),
-              ("mask", (h, w), np.bool_)]
+    want_z = jacobian or extras  # the exact Jacobian is made of the depth z (`JacobianTerms`)
+    wanted = [("raster_triangle", (h, w), np.int32), ("uv", (h, w, 2), np.float64), ("mask", (h, w), np.bool_)]
     wanted += [("depth", (h, w), np.float64)] if depth_test else []
-    wanted += [("duv", (h, w, 2, 2), np.float64)] if jacobian else []
-    wanted += [("z", (h, w), np.float64), ("bary", (h, w, 3), np.float64)] if extras else []
+    wanted += [("z", (h, w), np.float64)] if want_z else []
+    wanted += [("bary", (h, w, 3), np.float64)] if extras else []
     if buffers is None or not all(buffers.holds(*x) for x in wanted):
         # (buffers that already hold every array this frame writes allocate nothing; reading
         # /proc/meminfo cost 0.18 ms of every 1024^2 frame of the example plane)
@@ -98,8 +102,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     # 2-core machine, more than the covering itself
     arrays = {name: get(name, shape, dtype) for name, shape, dtype in wanted}
     depth = arrays.get("depth", np.empty((1, 1)))
-    tri_out, obj_out, uv_out, mask = arrays["triangle_id"], arrays["object_id"], arrays["uv"], arrays["mask"]
-    duv_out = arrays.get("duv", np.empty((1, 1, 2, 2)))
+    tri_out, uv_out, mask = arrays["raster_triangle"], arrays["uv"], arrays["mask"]
     zcam = arrays.get("z", np.empty((1, 1)))
     bary_out = arrays.get("bary", np.empty((1, 1, 3)))
     counts = np.zeros(((h + BAND_ROWS - 1) // BAND_ROWS, 3), dtype=np.int64)
@@ -109,14 +112,13 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     cam = np.ascontiguousarray(np.concatenate(all_pos))
     uv = np.ascontiguousarray(np.concatenate(all_uv))
     screen = camera.project(cam) if len(cam) else np.zeros((0, 3, 2))  # (T, 3, 2)
+    sx, sy, zv = np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]), np.ascontiguousarray(cam[..., 2])
+    persp_auto = perspective_auto
+    affine = interpolation == "affine"
+    terms = jacobian_terms(sx, sy, zv, uv, camera.is_perspective, affine, persp_auto) if jacobian else None
     t3 = time.perf_counter()
-    raster_kernel(
-        np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]),
-        np.ascontiguousarray(cam[..., 2]), uv,
-        np.concatenate(all_tri), np.concatenate(all_obj),
-        float(camera.near), float(camera.far), camera.is_perspective, interpolation == "affine",
-        jacobian, extras, perspective_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
-    )
+    raster_kernel(sx, sy, zv, uv, float(camera.near), float(camera.far), camera.is_perspective, affine, want_z, extras, persp_auto,
+                  depth_test, depth, zcam, tri_out, uv_out, bary_out, mask, counts)
     t4 = time.perf_counter()
     if timings is not None:
         timings.update(setup=(t1 - t0) + (t3 - t2), allocate=t2 - t1, kernel=t4 - t3)
@@ -125,6 +127,7 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
                         pixels_written=int(tot[2]), jacobians=int(tot[2]) if jacobian else 0)
     return Fragments(
-        mask=mask, depth=depth if depth_test else None, z=zcam if extras else None, triangle_id=tri_out, object_id=obj_out,
-        uv=uv_out, duv=duv_out if jacobian else None, bary=bary_out if extras else None,
+        mask=mask, depth=depth if depth_test else None, z=zcam if want_z else None, raster_triangle=tri_out, uv=uv_out,
+        bary=bary_out if extras else None, source_triangle=np.concatenate(all_tri), source_object=np.concatenate(all_obj),
+        jacobian_terms=None if terms is None else JacobianTerms(tri_out.reshape(-1), zcam.reshape(-1), *terms), buffers=buffers,
     )

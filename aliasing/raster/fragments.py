@@ -2,14 +2,50 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 from numba import njit, prange
 
 from aliasing.footprint import texel_jacobian
+from aliasing.raster.interpolate import uv_jacobian_at
 
-__all__ = ["Fragments", "FrameBuffers"]
+__all__ = ["Fragments", "FrameBuffers", "JacobianTerms"]
+
+
+@dataclass(frozen=True, eq=False)
+class JacobianTerms:
+    """The exact uv Jacobian of a frame in two halves: per pixel the rasterized triangle and the
+    camera depth z, per triangle its constant derivatives (`aliasing.raster.kernel.jacobian_terms`).
+    `aliasing.raster.interpolate.uv_jacobian_at` makes d(u, v)/d(x, y) of a pixel from them and
+    its uv where a filter reads it; a (H, W, 2, 2) Jacobian buffer would be 32 more bytes a pixel
+    for the rasterizer to write and every footprint filter to read.
+
+    Attributes
+    ----------
+    triangle : int32 (P,)      flat per pixel: the row of the triangle tables (-1: no triangle)
+    z : (P,)                   flat per pixel: the depth 1 / D of the perspective-correct uv
+    coef : (T, 4), dd : (T, 2), perspective : bool (T,)   per triangle (`jacobian_terms`)
+    """
+
+    triangle: np.ndarray
+    z: np.ndarray
+    coef: np.ndarray
+    dd: np.ndarray
+    perspective: np.ndarray
+
+    def args(self) -> tuple:
+        """The five arrays as the tuple the compiled kernels take (`uv_jacobian_at`'s ``terms``)."""
+        return (self.triangle, self.z, self.coef, self.dd, self.perspective)
+
+    @classmethod
+    def explicit(cls, jacobian: np.ndarray) -> "JacobianTerms":
+        """Terms that give back the (N, 2, 2) ``jacobian`` itself at pixel k: one constant
+        triangle per pixel (the public ``sample`` calls run the fused passes' kernels on these)."""
+        n = len(jacobian)
+        return cls(np.arange(n, dtype=np.int32), np.ones(n), np.ascontiguousarray(jacobian, dtype=np.float64).reshape(n, 4),
+                   np.zeros((n, 2)), np.zeros(n, dtype=np.bool_))
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,41 +58,99 @@ class Fragments:
     depth : (H, W)              z' = n + f - f n / z of the nearest fragment, inf where empty (None
                                 when rasterized with ``depth_test=False``: no z-buffer)
     z : (H, W)                  camera-space depth z of that fragment, inf where empty (None when
-                                rasterized with ``extras=False``)
-    triangle_id : int32 (H, W)  index of the source triangle within its object, -1 where empty
-    object_id : int32 (H, W)    index of the object in the scene, -1 where empty
+                                rasterized with ``jacobian=False`` and ``extras=False``)
+    raster_triangle : int32 (H, W)  index of the fragment's triangle among the rasterized ones
+                                (after clipping), -1 where empty
     uv : (H, W, 2)              texture coordinates (u, v) at the pixel centre, 0 where empty
-    duv : (H, W, 2, 2)          exact d(u, v)/d(x, y) in uv units per pixel, x = column, y = row:
-                                [[du/dx, du/dy], [dv/dx, dv/dy]]; 0 where empty (None when
-                                rasterized with ``jacobian=False``)
     bary : (H, W, 3)            perspective-correct barycentrics alpha of the fragment within the
                                 rasterized triangle (a near-plane cut makes sub-triangles)
+    source_triangle, source_object : int32 (T,)   per rasterized triangle, its triangle within
+                                its object and the object's index in the scene
+    jacobian_terms : JacobianTerms   the exact uv Jacobian, made per pixel where it is read (None
+                                when rasterized with ``jacobian=False``)
+
+    Made on first use from these (and kept; into the frame's `FrameBuffers` when it has them):
+
+    triangle_id : int32 (H, W)  index of the source triangle within its object, -1 where empty
+    object_id : int32 (H, W)    index of the object in the scene, -1 where empty
+    duv : (H, W, 2, 2)          exact d(u, v)/d(x, y) in uv units per pixel, x = column, y = row:
+                                [[du/dx, du/dy], [dv/dx, dv/dy]]; 0 where empty (None without
+                                the Jacobian terms)
     """
 
     mask: np.ndarray
     depth: np.ndarray
     z: np.ndarray
-    triangle_id: np.ndarray
-    object_id: np.ndarray
+    raster_triangle: np.ndarray
     uv: np.ndarray
-    duv: np.ndarray
     bary: np.ndarray
+    source_triangle: np.ndarray
+    source_object: np.ndarray
+    jacobian_terms: JacobianTerms = None
+    buffers: "FrameBuffers" = field(default=None, repr=False)
 
     @property
     def shape(self) -> tuple:
         return self.mask.shape
 
+    @cached_property
+    def triangle_id(self) -> np.ndarray:
+        return self._per_triangle("triangle_id", self.source_triangle)
+
+    @cached_property
+    def object_id(self) -> np.ndarray:
+        return self._per_triangle("object_id", self.source_object)
+
+    @cached_property
+    def duv(self):
+        if self.jacobian_terms is None:
+            return None
+        h, w = self.shape
+        out = allocator(self.buffers)("duv", (h, w, 2, 2))
+        _fill_jacobian(self.jacobian_terms.args(), self.uv, out)
+        return out
+
+    def _per_triangle(self, name, values) -> np.ndarray:
+        out = allocator(self.buffers)(name, self.shape, np.int32)
+        _fill_per_triangle(self.raster_triangle, values.astype(np.int32, copy=False), out)
+        return out
+
     def texel_jacobian(self, width: int, height: int, where=None) -> np.ndarray:
         """Jacobian J in texels per pixel for a W x H texture, (N, 2, 2) for the pixels ``where``
         (default: the covered ones): row 0 scaled by W, row 1 by H."""
-        if self.duv is None:
+        if self.jacobian_terms is None:
             raise ValueError("these fragments were rasterized with jacobian=False; rasterize again with jacobian=True")
         sel = self.mask if where is None else where
-        return gather_jacobian(self.duv, np.flatnonzero(sel), float(width), float(height))
+        return gather_jacobian(self.jacobian_terms.args(), self.uv, np.flatnonzero(sel), float(width), float(height))
 
     def pixel_indices(self, where=None) -> np.ndarray:
         """Flat indices (row-major) of the pixels ``where`` (default: the covered ones)."""
         return np.flatnonzero(self.mask if where is None else where)
+
+
+@njit(cache=True, parallel=True)
+def _fill_per_triangle(tri, values, out):
+    """out = values[tri] where tri >= 0, else -1 (`Fragments.triangle_id`, ``object_id``)."""
+    h, w = tri.shape
+    for r in prange(h):
+        for c in range(w):
+            t = tri[r, c]
+            out[r, c] = values[t] if t >= 0 else -1
+
+
+@njit(cache=True, parallel=True)
+def _fill_jacobian(terms, uv_image, out):
+    """The (H, W, 2, 2) uv Jacobian from the terms (`uv_jacobian_at`), 0 where empty."""
+    h, w = uv_image.shape[0], uv_image.shape[1]
+    uv = uv_image.reshape(-1, 2)
+    tri = terms[0]
+    for r in prange(h):
+        for c in range(w):
+            p = np.uint64(r * w + c)
+            if tri[p] < 0:
+                out[r, c, 0, 0] = out[r, c, 0, 1] = out[r, c, 1, 0] = out[r, c, 1, 1] = 0.0
+            else:
+                out[r, c, 0, 0], out[r, c, 0, 1], out[r, c, 1, 0], out[r, c, 1, 1] = uv_jacobian_at(terms, uv, p)
 
 
 class FrameBuffers:
@@ -101,14 +195,14 @@ def allocator(buffers: FrameBuffers | None):
 
 
 @njit(cache=True, parallel=True)
-def gather_jacobian(duv, idx, width, height):
+def gather_jacobian(terms, uv_image, idx, width, height):
     """J (N, 2, 2) in texels per pixel for flat pixel indices ``idx``: du rows times W, dv rows times H."""
-    flat = duv.reshape(-1, 2, 2)
+    uv = uv_image.reshape(-1, 2)
     out = np.empty((idx.shape[0], 2, 2))
     for k in prange(idx.shape[0]):
-        p = idx[k]
-        out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(flat[p, 0, 0], flat[p, 0, 1], flat[p, 1, 0], flat[p, 1, 1],
-                                                                                width, height)
+        p = np.uint64(idx[k])
+        a, b, c, d = uv_jacobian_at(terms, uv, p)
+        out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(a, b, c, d, width, height)
     return out
 
 

@@ -6,9 +6,10 @@ that the tests check against the notes; neither is re-derived anywhere else.
 
 from __future__ import annotations
 
+import numpy as np
 from numba import njit
 
-__all__ = ["perspective_barycentrics", "projective_derivative"]
+__all__ = ["perspective_barycentrics", "projective_derivative", "uv_jacobian_at"]
 
 
 @njit(cache=True, inline="always")
@@ -44,3 +45,27 @@ def projective_derivative(value, dnum, dden, inv_den):
     derivatives of (u, v): divisions dominated the rasterizer's time per pixel.
     """
     return (dnum - value * dden) * inv_den
+
+
+@njit(cache=True, inline="always")
+def uv_jacobian_at(terms, uv, p):
+    """The exact d(u, v)/d(x, y) of flat pixel p, (du/dx, du/dy, dv/dx, dv/dy), from the frame's
+    Jacobian terms (`aliasing.raster.JacobianTerms.args`: per pixel its rasterized triangle and
+    camera depth z, per triangle the constant derivatives) and the pixel's uv (``uv`` the flat
+    (P, 2) view).
+
+    Under perspective the four are `projective_derivative` of u and v with dN and dD constant over
+    the triangle and 1 / D = z, the perspective-correct depth; where uv is affine in screen space
+    (affine interpolation, constant depth) they are the triangle's constants. The rasterizer used
+    to write these four numbers per pixel (32 of its 57 bytes); they are the same operations on
+    the same values, so the same bits, computed where they are read.
+    """
+    tri, z, coef, dd, persp = terms
+    t = np.uint64(tri[p])
+    if persp[t]:
+        zz = z[p]
+        uu = uv[p, 0]
+        vv = uv[p, 1]
+        return (projective_derivative(uu, coef[t, 0], dd[t, 0], zz), projective_derivative(uu, coef[t, 1], dd[t, 1], zz),
+                projective_derivative(vv, coef[t, 2], dd[t, 0], zz), projective_derivative(vv, coef[t, 3], dd[t, 1], zz))
+    return coef[t, 0], coef[t, 1], coef[t, 2], coef[t, 3]

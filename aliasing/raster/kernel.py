@@ -3,7 +3,7 @@
 Read top to bottom: per triangle, (1) set up canonical edge functions and the top-left rule,
 (2) per row, find the exact span of pixel centres it covers, (3) compute screen barycentrics
 alpha', (4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv,
-the barycentrics and the exact Jacobian. Rows are split into bands run in parallel; a band owns
+the triangle, the depth z the exact Jacobian is made of and the barycentrics. Rows are split into bands run in parallel; a band owns
 its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
 plan knows) there is no z-buffer to write, and a span is written by a loop without branches,
 which compiles to SIMD code.
@@ -16,9 +16,9 @@ from numba import njit, prange
 
 from aliasing.camera import depth_from_z
 from aliasing.jit import KERNEL
-from aliasing.raster.interpolate import perspective_barycentrics, projective_derivative
+from aliasing.raster.interpolate import perspective_barycentrics
 
-__all__ = ["raster_kernel", "BAND_ROWS"]
+__all__ = ["raster_kernel", "jacobian_terms", "BAND_ROWS"]
 
 BAND_ROWS = 8
 _EPS = 2.220446049250313e-16
@@ -84,8 +84,8 @@ def _bary_at(px, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb
 
 @njit(**KERNEL)  # no zero-division branches (`aliasing.jit`)
 def _raster_band(
-    band, sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
-    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
+    band, sx, sy, z, uv, near, far, perspective, affine, want_z, want_extra,
+    persp_auto, depth_test, depth, zcam, tri_out, uv_out, bary_out, mask, counts,
 ):
     """One band of BAND_ROWS rows, all triangles (serial: the parallel driver runs the bands)."""
     height, width = mask.shape
@@ -94,11 +94,10 @@ def _raster_band(
     r_hi = min(height, r_lo + BAND_ROWS)
     # flat views for the span loops' unsigned indices (`aliasing.jit`, "SIMD")
     tri_f = tri_out.reshape(-1)
-    obj_f = obj_out.reshape(-1)
     mask_f = mask.reshape(-1)
     uv_f = uv_out.reshape(-1)
-    duv_f = duv_out.reshape(-1)
-    U1, U2, U3, U4 = np.uint64(1), np.uint64(2), np.uint64(3), np.uint64(4)
+    z_f = zcam.reshape(-1)
+    U1, U2 = np.uint64(1), np.uint64(2)
     # counters kept in registers and written once per band (per-pixel writes to the shared
     # array were measured to triple the kernel's time through false sharing)
     n_persp = 0
@@ -148,28 +147,10 @@ def _raster_band(
         p2x, p2y, d2x, d2y, s2 = _edge_setup(ea[8], ea[9], ea[10], ea[11])
         za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
         persp_t = perspective and not (persp_auto and za == zb and zb == zc)
-        # d(alpha'_i)/dx and /dy are constant over the triangle
-        dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-        day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-        dax1 = (y2 - y0) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-        day1 = (x0 - x2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
-        dax2 = -dax0 - dax1
-        day2 = -day0 - day1
         inv_area = 1.0 / area
         u0, u1, u2 = uv[t, 0, 0], uv[t, 1, 0], uv[t, 2, 0]
         v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
-        # the constant derivatives: affine ones of (u, v), and of D = sum alpha'_i / z_i and
-        # N_u = sum alpha'_i u_i / z_i, N_v likewise (per triangle, not per pixel)
-        dux = dax0 * u0 + dax1 * u1 + dax2 * u2
-        duy = day0 * u0 + day1 * u1 + day2 * u2
-        dvx = dax0 * v0 + dax1 * v1 + dax2 * v2
-        dvy = day0 * v0 + day1 * v1 + day2 * v2
-        ddx = dax0 / za + dax1 / zb + dax2 / zc
-        ddy = day0 / za + day1 / zb + day2 / zc
-        dnux = dax0 * u0 / za + dax1 * u1 / zb + dax2 * u2 / zc
-        dnuy = day0 * u0 / za + day1 * u1 / zb + day2 * u2 / zc
-        dnvx = dax0 * v0 / za + dax1 * v1 / zb + dax2 * v2 / zc
-        dnvy = day0 * v0 / za + day1 * v1 / zb + day2 * v2 / zc
+        t32 = np.int32(t)
         for r in range(r0, r1 + 1):
             py = r + 0.5
             # the row's span from the three edges' crossings, widened: the exact test decides
@@ -215,54 +196,27 @@ def _raster_band(
                 margin = 1e-9 * (near + 2.0 * far)
                 if max(zd0, zd1) <= far - margin:
                     n_written += n_span
-                    tid = tri_ids[t]
-                    oid = obj_ids[t]
-                    # flat, unsigned indices, so that the loops below compile to SIMD code
+                    # flat, unsigned indices, so that the loop below compiles to SIMD code
                     # (`aliasing.jit`); px = (cs + 0.5) + k is exactly c + 0.5
                     ub = np.uint64(r * width + cs)
                     pc = cs + 0.5
                     nn = np.uint64(n_span)
                     screen_uv = affine or not persp_t
-                    if want_duv and not screen_uv:
-                        for k in range(nn):
-                            a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, True, za, zb, zc)
-                            a2 = 1.0 - a0 - a1
-                            zz = a0 * za + a1 * zb + a2 * zc
-                            i = ub + k
-                            tri_f[i] = tid
-                            obj_f[i] = oid
-                            mask_f[i] = True
-                            uu = a0 * u0 + a1 * u1 + a2 * u2
-                            vv = a0 * v0 + a1 * v1 + a2 * v2
-                            uv_f[U2 * i] = uu
-                            uv_f[U2 * i + U1] = vv
-                            i4 = U4 * i
-                            duv_f[i4] = projective_derivative(uu, dnux, ddx, zz)
-                            duv_f[i4 + U1] = projective_derivative(uu, dnuy, ddy, zz)
-                            duv_f[i4 + U2] = projective_derivative(vv, dnvx, ddx, zz)
-                            duv_f[i4 + U3] = projective_derivative(vv, dnvy, ddy, zz)
-                    else:
-                        for k in range(nn):
-                            a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
-                            a2 = 1.0 - a0 - a1
-                            i = ub + k
-                            tri_f[i] = tid
-                            obj_f[i] = oid
-                            mask_f[i] = True
-                            # uv from the screen barycentrics (affine, or constant depth) or the
-                            # perspective-correct ones
-                            w0 = a0s if screen_uv else a0
-                            w1 = a1s if screen_uv else a1
-                            w2 = (1.0 - a0s - a1s) if screen_uv else a2
-                            uv_f[U2 * i] = w0 * u0 + w1 * u1 + w2 * u2
-                            uv_f[U2 * i + U1] = w0 * v0 + w1 * v1 + w2 * v2
-                        if want_duv:  # (screen_uv here) the Jacobian is constant over the triangle
-                            for k in range(nn):
-                                i = U4 * (ub + k)
-                                duv_f[i] = dux
-                                duv_f[i + U1] = duy
-                                duv_f[i + U2] = dvx
-                                duv_f[i + U3] = dvy
+                    for k in range(nn):
+                        a0s, a1s, a0, a1 = _bary_at(pc + k, s0, t0r, d0y, p0x, s1, t1r, d1y, p1x, inv_area, persp_t, za, zb, zc)
+                        a2 = 1.0 - a0 - a1
+                        i = ub + k
+                        tri_f[i] = t32
+                        mask_f[i] = True
+                        # uv from the screen barycentrics (affine, or constant depth) or the
+                        # perspective-correct ones
+                        w0 = a0s if screen_uv else a0
+                        w1 = a1s if screen_uv else a1
+                        w2 = (1.0 - a0s - a1s) if screen_uv else a2
+                        uv_f[U2 * i] = w0 * u0 + w1 * u1 + w2 * u2
+                        uv_f[U2 * i + U1] = w0 * v0 + w1 * v1 + w2 * v2
+                        if want_z:  # the depth the Jacobian is made of (`uv_jacobian_at`)
+                            z_f[i] = a0 * za + a1 * zb + a2 * zc
                     continue
             for c in range(cs, ce + 1):
                 px = c + 0.5
@@ -289,39 +243,23 @@ def _raster_band(
                         continue
                     depth[r, c] = zd
                 n_written += 1
-                tri_out[r, c] = tri_ids[t]
-                obj_out[r, c] = obj_ids[t]
+                tri_out[r, c] = t32
                 mask[r, c] = True
-                if want_extra:
+                if want_z:
                     zcam[r, c] = zz
+                if want_extra:
                     bary_out[r, c, 0] = a0
                     bary_out[r, c, 1] = a1
                     bary_out[r, c, 2] = a2
-                # (6) uv and its exact Jacobian
+                # (6) uv (its exact Jacobian is made where it is read: `uv_jacobian_at`)
                 if affine or not persp_t:
                     uv_out[r, c, 0] = a0s * u0 + a1s * u1 + a2s * u2
                     uv_out[r, c, 1] = a0s * v0 + a1s * v1 + a2s * v2
-                    if not want_duv:
-                        continue
-                    duv_out[r, c, 0, 0] = dux
-                    duv_out[r, c, 0, 1] = duy
-                    duv_out[r, c, 1, 0] = dvx
-                    duv_out[r, c, 1, 1] = dvy
                 else:
-                    uu = a0 * u0 + a1 * u1 + a2 * u2
-                    vv = a0 * v0 + a1 * v1 + a2 * v2
-                    uv_out[r, c, 0] = uu
-                    uv_out[r, c, 1] = vv
-                    if not want_duv:
-                        continue
-                    # 1 / D is the perspective-correct depth zz = sum alpha_i z_i (alpha_i =
-                    # (alpha'_i / z_i) / D and sum alpha'_i = 1): no division here
-                    duv_out[r, c, 0, 0] = projective_derivative(uu, dnux, ddx, zz)
-                    duv_out[r, c, 0, 1] = projective_derivative(uu, dnuy, ddy, zz)
-                    duv_out[r, c, 1, 0] = projective_derivative(vv, dnvx, ddx, zz)
-                    duv_out[r, c, 1, 1] = projective_derivative(vv, dnvy, ddy, zz)
+                    uv_out[r, c, 0] = a0 * u0 + a1 * u1 + a2 * u2
+                    uv_out[r, c, 1] = a0 * v0 + a1 * v1 + a2 * v2
     # the pixels no triangle covered get the empty values, while the band is still in cache
-    # (writing them up front would write every covered pixel's uv and Jacobian twice)
+    # (writing them up front would write every covered pixel's uv and depth twice)
     for r in range(r_lo, r_hi):
         for c in range(width):
             if mask[r, c]:
@@ -329,15 +267,11 @@ def _raster_band(
             if depth_test:
                 depth[r, c] = np.inf
             tri_out[r, c] = -1
-            obj_out[r, c] = -1
             uv_out[r, c, 0] = 0.0
             uv_out[r, c, 1] = 0.0
-            if want_duv:
-                for i in range(2):
-                    for j in range(2):
-                        duv_out[r, c, i, j] = 0.0
-            if want_extra:
+            if want_z:
                 zcam[r, c] = np.inf
+            if want_extra:
                 for i in range(3):
                     bary_out[r, c, i] = 0.0
     counts[band, 0] = n_persp
@@ -347,8 +281,8 @@ def _raster_band(
 
 @njit(cache=True, parallel=True)
 def raster_kernel(
-    sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra,
-    persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts,
+    sx, sy, z, uv, near, far, perspective, affine, want_z, want_extra,
+    persp_auto, depth_test, depth, zcam, tri_out, uv_out, bary_out, mask, counts,
 ):
     """Rasterize T triangles given in pixel coordinates into preallocated buffers.
 
@@ -356,15 +290,16 @@ def raster_kernel(
     uv : (T, 3, 2) texture coordinates per vertex
     perspective : perspective camera (else orthographic: screen barycentrics are world ones)
     affine : interpolate uv with the screen barycentrics (the distortion the notes show)
-    want_duv, want_extra : write ``duv_out`` / ``zcam`` and ``bary_out`` (else they may be dummies)
+    want_z, want_extra : write ``zcam`` / ``bary_out`` (else they may be dummies); the Jacobian
+        is made of z (`jacobian_terms`, `aliasing.raster.interpolate.uv_jacobian_at`)
     persp_auto : skip perspective correction for triangles of constant depth (it is the identity there)
     depth_test : compare with the z-buffer (off when the plan knows nothing overlaps)
     counts : (bands, 3) int64 instrumentation per band: pixels interpolated perspective-correctly,
         depth tests made, pixels written
     Outputs (H, W, ...) : depth z' (inf where empty; written only with ``depth_test``, else it
-    may be a dummy), camera z, triangle and object ids, uv,
-    d(u, v)/d(x, y) per pixel (uv units, x = column, y = row), perspective-correct barycentrics,
-    the coverage mask; all may come uninitialised: the kernel writes every pixel.
+    may be a dummy), camera z (inf where empty), the index t of the rasterized triangle (-1
+    where empty), uv, perspective-correct barycentrics, the coverage mask; all may come
+    uninitialised: the kernel writes every pixel.
     """
     height = mask.shape[0]
     n_bands = (height + BAND_ROWS - 1) // BAND_ROWS
@@ -373,4 +308,51 @@ def raster_kernel(
         # passes then see a small loop; the per-pixel speed was measured the same either way)
         # (band as int64: numba's parallel lowering otherwise compiles the band a second time for
         # an unsigned index, doubling the first run's compile of the largest kernel)
-        _raster_band(np.int64(band), sx, sy, z, uv, tri_ids, obj_ids, near, far, perspective, affine, want_duv, want_extra, persp_auto, depth_test, depth, zcam, tri_out, obj_out, uv_out, duv_out, bary_out, mask, counts)
+        _raster_band(np.int64(band), sx, sy, z, uv, near, far, perspective, affine, want_z, want_extra, persp_auto, depth_test, depth, zcam, tri_out, uv_out,
+                     bary_out, mask, counts)
+
+
+@njit(**KERNEL)
+def jacobian_terms(sx, sy, z, uv, perspective, affine, persp_auto):
+    """The per-triangle half of the exact uv Jacobian (`aliasing.raster.interpolate.uv_jacobian_at`
+    the per-pixel half): for triangle t, ``coef[t]`` and ``dd[t]``, with ``persp[t]`` whether the
+    pixel's uv is perspective-correct there (``raster_kernel``'s choice, the same test).
+
+    With alpha'_i the screen barycentrics, whose derivatives are constant over the triangle: where
+    uv is perspective-correct, coef = (dN_u/dx, dN_u/dy, dN_v/dx, dN_v/dy) and dd = (dD/dx, dD/dy)
+    for D = sum alpha'_i / z_i and N_u = sum alpha'_i u_i / z_i (N_v likewise); elsewhere (affine
+    interpolation, constant depth) coef is the constant Jacobian (du/dx, du/dy, dv/dx, dv/dy) and dd
+    is 0. A degenerate triangle's row may hold inf or nan: the kernel covers no pixel with it.
+    """
+    n = sx.shape[0]
+    coef = np.zeros((n, 4))
+    dd = np.zeros((n, 2))
+    persp = np.zeros(n, dtype=np.bool_)
+    for t in range(n):
+        x0, x1, x2 = sx[t, 0], sx[t, 1], sx[t, 2]
+        y0, y1, y2 = sy[t, 0], sy[t, 1], sy[t, 2]
+        za, zb, zc = z[t, 0], z[t, 1], z[t, 2]
+        persp_t = perspective and not (persp_auto and za == zb and zb == zc)
+        # d(alpha'_i)/dx and /dy are constant over the triangle
+        dax0 = (y1 - y2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        day0 = (x2 - x1) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        dax1 = (y2 - y0) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        day1 = (x0 - x2) / ((x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0))
+        dax2 = -dax0 - dax1
+        day2 = -day0 - day1
+        u0, u1, u2 = uv[t, 0, 0], uv[t, 1, 0], uv[t, 2, 0]
+        v0, v1, v2 = uv[t, 0, 1], uv[t, 1, 1], uv[t, 2, 1]
+        if affine or not persp_t:
+            coef[t, 0] = dax0 * u0 + dax1 * u1 + dax2 * u2
+            coef[t, 1] = day0 * u0 + day1 * u1 + day2 * u2
+            coef[t, 2] = dax0 * v0 + dax1 * v1 + dax2 * v2
+            coef[t, 3] = day0 * v0 + day1 * v1 + day2 * v2
+        else:
+            persp[t] = True
+            dd[t, 0] = dax0 / za + dax1 / zb + dax2 / zc
+            dd[t, 1] = day0 / za + day1 / zb + day2 / zc
+            coef[t, 0] = dax0 * u0 / za + dax1 * u1 / zb + dax2 * u2 / zc
+            coef[t, 1] = day0 * u0 / za + day1 * u1 / zb + day2 * u2 / zc
+            coef[t, 2] = dax0 * v0 / za + dax1 * v1 / zb + dax2 * v2 / zc
+            coef[t, 3] = day0 * v0 / za + day1 * v1 / zb + day2 * v2 / zc
+    return coef, dd, persp

@@ -62,8 +62,9 @@ def _mini_fragments(study):
 
 def prepare(study) -> None:
     """Step 1, in the parent: compile the kernels every method shares (the rasterizer with the
-    cells' options, the pyramid build, the parallel drivers' helpers, and the renderer's default
-    gather -> sample -> scatter path that every filter without a fused pass goes through)."""
+    cells' options, the pyramid build, the parallel drivers' helpers, the fragments' ids and
+    Jacobian made on first use, and the renderer's default gather -> sample -> scatter path that
+    every filter without a fused pass goes through)."""
     import numpy as np
 
     from aliasing.jit import n_chunks
@@ -79,6 +80,9 @@ def prepare(study) -> None:
     fill_uncovered(image, frags.mask, np.zeros(3))
     scatter_rows(image, idx, gather_rows(frags.uv, idx)[:, [0, 1, 1]].copy())
     frags.texel_jacobian(tex.width, tex.height)
+    # made on first use from the rasterizer's output, as the metrics read them (ids, the full Jacobian)
+    frags.object_id
+    frags.duv
 
 
 def compile_unit(study, names) -> tuple[list[str], float]:
