@@ -202,3 +202,46 @@ def test_fused_render_pass_equals_the_public_filter(rng, name, channels):
     np.testing.assert_array_equal(img[~frags.mask], np.broadcast_to([0.1, 0.2, 0.3], img[~frags.mask].shape))
     np.testing.assert_allclose(d_fused["lod"], d_ref["lod"], rtol=0, atol=1e-14)
     np.testing.assert_array_equal(d_fused["texels"], d_ref["texels"])
+
+
+@pytest.mark.parametrize("wrap, size", [("repeat", (64, 32)), ("mirror", (32, 64)), ("clamp", (64, 32)), ("clamp", (40, 24))])
+@pytest.mark.parametrize("nearest", [True, False])
+def test_vector_lookups_equal_the_per_pixel_loop(rng, wrap, size, nearest):
+    """The MIP lookups' vector path (`_mip_blocks`: blocks of pixels set up in a loop LLVM makes
+    vector code of) gives bit for bit what the per-pixel loop (`_mip_pixels`) gives, for every
+    wrap it serves (repeat and mirror of powers of two, clamp of any size), uv far outside [0, 1),
+    blocks whose pixels read one level and blocks that mix levels, lambda <= 0, integer lambda
+    (one level of the blend), fractional lambda and lambda past the coarsest level."""
+    from aliasing.filters import _mip
+
+    w, h = size
+    tex = Texture(rng.random((h, w, 3)), wrap=wrap)
+    pyr = tex.mip(True)
+    q = pyr.n_levels - 1
+    buf, off, widths, heights = pyr.packed(q)
+    n = 5000
+    uv_image = (rng.random((1, n, 2)) * 6.0 - 3.0)
+    lam = np.concatenate([
+        np.full(1500, 1.25),                                  # one level pair: uniform blocks
+        rng.uniform(-1.0, q + 1.0, 1500),                     # mixed blocks
+        rng.integers(-1, q + 2, 1000).astype(np.float64),     # whole lambda: f = 0, clamps at both ends
+        np.repeat(rng.uniform(0.0, q, 20), 50),               # runs of one level, starting mid-block
+    ])
+    idx = rng.permutation(n).astype(np.int64)
+    assert _mip._vector_path(tex, widths, heights, np.empty((1, 1, 3)))
+    a = np.full((1, n, 3), np.nan)
+    b = np.full((1, n, 3), np.nan)
+    _mip._mip_blocks(buf, off, widths, heights, uv_image, idx, lam, tex.wrap_code, nearest, a)
+    _mip._mip_pixels(buf, off, widths, heights, 3, uv_image, idx, lam, tex.wrap_code, tex.border_linear, nearest, b)
+    assert not np.isnan(a).any()
+    np.testing.assert_array_equal(a, b)
+
+
+def test_vector_lookups_are_not_used_where_they_do_not_apply(rng):
+    from aliasing.filters import _mip
+
+    image = np.empty((1, 1, 3))
+    for wrap, size, channels in (("border", 64, 3), ("repeat", 48, 3), ("mirror", 48, 3), ("repeat", 64, 1), ("clamp", 64, 4)):
+        tex = Texture(rng.random((size, size, channels)), wrap=wrap)
+        _, _, widths, heights = tex.mip(True).packed(tex.mip(True).n_levels - 1)
+        assert not _mip._vector_path(tex, widths, heights, image), (wrap, size, channels)

@@ -12,6 +12,7 @@ from aliasing.filters._common import bilinear_at, bilinear_setup, bilinear_weigh
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
+from aliasing.texture.wrap import BORDER, CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index_fast
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
@@ -176,6 +177,146 @@ def _mip_pixel_rows(k0, k1, buf, off, widths, heights, nc, uv_image, idx, lam, m
                 out[p, np.uint64(ch)] = out[p, 0]
 
 
+#: Pixels per block of the MIP loops' vector path (`_mip_block_rows`): its set-up arrays fit in
+#: the first-level cache.
+BLOCK = 64
+
+
+@njit(cache=True, inline="always")
+def _offsets_in(w, h, base, u, v, mode, weight):
+    """`level_setup` in an RGB level of size w x h at ``base`` where no texel is the border and
+    the wrap needs no branch (`wrap_index_fast`): the four texels' offsets in the packed buffer
+    and their weights, the same values `level_setup` and `corner_offsets` give."""
+    x = texel_coordinate(u, w)
+    y = texel_coordinate(v, h)
+    fi = math.floor(x)
+    fj = math.floor(y)
+    i = np.int64(fi)
+    j = np.int64(fj)
+    w00, w10, w01, w11 = bilinear_weights(x - fi, y - fj)
+    o00, o10, o01, o11 = corner_offsets(base, w, 3, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
+                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
+    return o00, o10, o01, o11, w00 * weight, w10 * weight, w01 * weight, w11 * weight
+
+
+@njit(cache=True, inline="always")
+def _uniform_setup(n, off, widths, heights, d1, d2, U, V, F, mode, nearest, O, W):
+    """The block's set-up where every pixel reads the same level(s) d1 (and d2): the levels'
+    sizes and offsets loop constants, every other value read from and written to the block's
+    arrays in order; with ``mode`` and ``nearest`` constants, a loop LLVM makes vector code of."""
+    w1, h1, b1 = widths[d1], heights[d1], off[d1]
+    w2, h2, b2 = widths[d2], heights[d2], off[d2]
+    for t in range(np.uint64(n)):
+        u = U[t]
+        v = V[t]
+        f = 0.0 if nearest else F[t]
+        O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = _offsets_in(w1, h1, b1, u, v, mode, 1.0 - f)
+        if not nearest:
+            O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t] = _offsets_in(w2, h2, b2, u, v, mode, f)
+
+
+@njit(cache=True, inline="always")
+def _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W):
+    """The block's set-up where its pixels read different levels (D[t] = 64 d1 + d2)."""
+    for t in range(np.uint64(n)):
+        d1 = D[t] >> 6
+        f = 0.0 if nearest else F[t]
+        O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = _offsets_in(
+            widths[d1], heights[d1], off[d1], U[t], V[t], mode, 1.0 - f)
+        if not nearest:
+            d2 = D[t] & 63
+            O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t] = _offsets_in(
+                widths[d2], heights[d2], off[d2], U[t], V[t], mode, f)
+
+
+@njit(cache=True, inline="always")
+def _block_setup(n, off, widths, heights, D, U, V, F, uniform, mode, nearest, O, W):
+    if uniform:
+        _uniform_setup(n, off, widths, heights, D[0] >> 6, D[0] & 63, U, V, F, mode, nearest, O, W)
+    else:
+        _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W)
+
+
+@njit(**KERNEL)
+def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode, nearest, image):
+    """`_mip_pixel_rows` for an RGB texture into an RGB image, the wrap one of
+    `wrap_index_fast`'s (no border texel), per block of BLOCK pixels: (1) each pixel's uv and
+    level(s) gathered into the block's arrays, (2) the texel offsets and weights, in a loop
+    with no branch and no gather where the block reads one level (or pair), which LLVM makes
+    vector code of, (3) the texel reads and the notes' sums (`bilinear_at`, the same order). The
+    same values as `_mip_pixel_rows`: a level's sum alone where the blend's weight f is 0, else
+    both levels' sums added."""
+    q = off.shape[0] - 1
+    uv = uv_image.reshape(-1, 2)
+    out = image.reshape(-1, 3)
+    P = np.empty(BLOCK, np.uint64)
+    D = np.empty(BLOCK, np.int64)
+    U = np.empty(BLOCK)
+    V = np.empty(BLOCK)
+    F = np.zeros(BLOCK)
+    O = np.empty((8, BLOCK), np.uint64)
+    W = np.empty((8, BLOCK))
+    for s in range(k0, k1, BLOCK):
+        n = min(BLOCK, k1 - s)
+        lo, hi = np.int64(1 << 20), np.int64(-1)
+        for t in range(np.uint64(n)):
+            k = np.uint64(s) + t
+            p = np.uint64(idx[k])
+            P[t] = p
+            U[t] = uv[p, 0]
+            V[t] = uv[p, 1]
+            if nearest:
+                d = nearest_level(lam[k], q) * 64
+            else:
+                d1, d2, F[t] = linear_levels(lam[k], q)
+                d = d1 * 64 + d2
+            D[t] = d
+            lo = min(lo, d)
+            hi = max(hi, d)
+        uniform = lo == hi
+        # the mode and the rule constants in each copy of the set-up loop (`wrap_index_fast`)
+        if nearest:
+            if mode == REPEAT:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, True, O, W)
+            elif mode == MIRROR:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, True, O, W)
+            else:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, True, O, W)
+        else:
+            if mode == REPEAT:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, False, O, W)
+            elif mode == MIRROR:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, False, O, W)
+            else:
+                _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, False, O, W)
+        for t in range(np.uint64(n)):
+            p = P[t]
+            c0 = bilinear_at(buf, O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t], 0)
+            c1 = bilinear_at(buf, O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t], 1)
+            c2 = bilinear_at(buf, O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t], 2)
+            if not nearest and F[t] != 0.0:
+                c0 += bilinear_at(buf, O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t], 0)
+                c1 += bilinear_at(buf, O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t], 1)
+                c2 += bilinear_at(buf, O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t], 2)
+            out[p, 0], out[p, 1], out[p, 2] = c0, c1, c2
+
+
+@njit(parallel=True, **KERNEL)
+def _mip_blocks(buf, off, widths, heights, uv_image, idx, lam, mode, nearest, image):
+    n = idx.shape[0]
+    for c in prange(n_chunks(n)):
+        _mip_block_rows(c * CHUNK, min(n, (c + 1) * CHUNK), buf, off, widths, heights, uv_image, idx, lam, mode, nearest, image)
+
+
+def _vector_path(texture, widths, heights, image) -> bool:
+    """Whether `_mip_blocks` applies: an RGB texture into an RGB image, clamp, or repeat or mirror
+    with every level packed a power of two on both sides."""
+    mode = texture.wrap_code
+    if texture.channels != 3 or image.shape[2] != 3 or mode == BORDER:
+        return False
+    return mode == CLAMP or all(int(n) & (int(n) - 1) == 0 for n in (*widths, *heights))
+
+
 @njit(parallel=True, **KERNEL)
 def _mip_pixels(buf, off, widths, heights, nc, uv_image, idx, lam, mode, border, nearest, image):
     n = idx.shape[0]
@@ -203,7 +344,10 @@ def _shade_mip(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics,
     tops = np.empty(n_chunks(len(idx)))
     _pixel_lods(jac, uv_image, idx, jw, jh, LOD_RULE_CODES[options.lod_rule], options.lod_bias, options.min_lod, options.max_lod, float(q), lam, tops)
     buf, off, widths, heights = _packed_for(pyr, tops, nearest)
-    _mip_pixels(buf, off, widths, heights, texture.channels, uv_image, idx, lam, texture.wrap_code, texture.border_linear, nearest, image)
+    if _vector_path(texture, widths, heights, image):
+        _mip_blocks(buf, off, widths, heights, uv_image, idx, lam, texture.wrap_code, nearest, image)
+    else:
+        _mip_pixels(buf, off, widths, heights, texture.channels, uv_image, idx, lam, texture.wrap_code, texture.border_linear, nearest, image)
     _diagnose(diagnostics, lam, q, nearest)
     return lam
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
+__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "wrap_index_fast", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
 
 REPEAT, MIRROR, CLAMP, BORDER = 0, 1, 2, 3
 WRAP_MODES = {"repeat": REPEAT, "mirror": MIRROR, "clamp": CLAMP, "border": BORDER}
@@ -23,6 +23,20 @@ WRAP_MODES = {"repeat": REPEAT, "mirror": MIRROR, "clamp": CLAMP, "border": BORD
 def wrap_code(mode: str) -> int:
     """The integer code a kernel uses for a wrap mode name (validated by `Texture`)."""
     return WRAP_MODES[mode]
+
+
+@njit(cache=True, inline="always")
+def wrap_index_fast(i, n, mode):
+    """`wrap_index` where it needs no branch on i: repeat and mirror of a power of two n, clamp of
+    any n (mode is one of these three: the caller checks). Repeat: two's-complement AND is the
+    floor modulo; mirror: the same on period 2n, reflected; clamp: min and max. A loop whose mode
+    is a constant compiles this to vector code."""
+    if mode == REPEAT:
+        return i & (n - 1)
+    if mode == MIRROR:
+        k = i & (2 * n - 1)
+        return k if k < n else 2 * n - 1 - k
+    return min(max(i, 0), n - 1)
 
 
 @njit(cache=True, inline="always")
@@ -36,14 +50,8 @@ def wrap_index(i, n, mode):
     # The forms without a branch on i come first: they hold in range too, and a branch on whether
     # i is in range, taken one way or the other across a frame, made a 1024^2 trilinear frame's
     # lookups 1.20x slower (bilinear 1.21x, point 1.12x; the example frame, paired, same values).
-    pow2 = n & (n - 1) == 0
-    if mode == REPEAT and pow2:
-        return i & (n - 1)  # two's-complement AND is the floor modulo
-    if mode == MIRROR and pow2:
-        k = i & (2 * n - 1)
-        return k if k < n else 2 * n - 1 - k
-    if mode == CLAMP:
-        return min(max(i, 0), n - 1)
+    if mode == CLAMP or ((mode == REPEAT or mode == MIRROR) and n & (n - 1) == 0):
+        return wrap_index_fast(i, n, mode)
     if 0 <= i < n:
         return i  # in range: every mode leaves it alone (no division)
     if mode == REPEAT:
