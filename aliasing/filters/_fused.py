@@ -9,14 +9,17 @@ every process, 1.4-3 s a command)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit, prange
 
 from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_setup, bilinear_weights, check_inputs, corner_offsets,
                                       point_setup, texel_flat)
+from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index_fast
 from aliasing.jit import CHUNK, KERNEL, PREFETCH_AHEAD, n_chunks, prefetch
 
-__all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
+__all__ = ["POINT", "BILINEAR", "sample", "shade_pixels", "fast_wrap"]
 
 POINT, BILINEAR = 0, 1
 
@@ -40,8 +43,100 @@ def _prefetch_lookup(kind, buf, w, h, nc, u, v):
         prefetch(buf, (min(j + np.uint64(1), np.uint64(h - 1)) * uw + i) * unc)
 
 
+#: Lookups per block of the bilinear loops' vector path (`_bilinear_blocks`): its arrays fit in
+#: the first-level cache.
+BLOCK = 64
+
+
 @njit(cache=True, inline="always")
-def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n_out):
+def _bilinear_offsets(u, v, w, h, nc, mode):
+    """`bilinear_setup`, `bilinear_weights` and `corner_offsets` of the lookup at (u, v) where
+    the wrap needs no branch (`wrap_index_fast`): the four texels' offsets and their weights."""
+    x = texel_coordinate(u, w)
+    y = texel_coordinate(v, h)
+    fi = math.floor(x)
+    fj = math.floor(y)
+    i = np.int64(fi)
+    j = np.int64(fj)
+    w00, w10, w01, w11 = bilinear_weights(x - fi, y - fj)
+    o00, o10, o01, o11 = corner_offsets(0, w, nc, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
+                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
+    return o00, o10, o01, o11, w00, w10, w01, w11
+
+
+@njit(cache=True, inline="always")
+def _bilinear_setup(n, U, V, w, h, nc, mode, O, W):
+    """Offsets and weights of a block's lookups from its uv (U, V): with ``mode`` a constant, a
+    loop without branches or gathers, which LLVM makes vector code of."""
+    for t in range(np.uint64(n)):
+        O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = _bilinear_offsets(U[t], V[t], w, h, nc, mode)
+
+
+@njit(cache=True, inline="always")
+def _bilinear_block(s, n, uv, idx, by_index, w, h, nc, mode, P, U, V, O, W):
+    """Lookups s, ..., s + n - 1: their pixels, uv and set-up into the block's arrays."""
+    for t in range(np.uint64(n)):
+        k = np.uint64(s) + t
+        p = np.uint64(idx[k]) if by_index else k
+        P[t] = p
+        U[t] = uv[p, 0]
+        V[t] = uv[p, 1]
+    # the mode a constant in each copy of the set-up loop
+    if mode == REPEAT:
+        _bilinear_setup(n, U, V, w, h, nc, REPEAT, O, W)
+    elif mode == MIRROR:
+        _bilinear_setup(n, U, V, w, h, nc, MIRROR, O, W)
+    else:
+        _bilinear_setup(n, U, V, w, h, nc, CLAMP, O, W)
+
+
+@njit(cache=True, inline="always")
+def _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out):
+    """The bilinear loop of `_lookup_range` where the wrap needs no branch (`fast_wrap`), per
+    block of BLOCK lookups: the set-up of the next block (`_bilinear_block`, vector code), then
+    this block's texel reads and sums (`bilinear_at`, the same values as the per-lookup loop);
+    over a list of uv (not ``by_index``) the next block's texel rows are asked for
+    (`aliasing.jit.prefetch`) one per lookup of this one, from the offsets it will read."""
+    h, w = tex.shape[0], tex.shape[1]
+    buf = tex.reshape(-1)
+    P = np.empty((2, BLOCK), np.uint64)
+    U = np.empty(BLOCK)
+    V = np.empty(BLOCK)
+    O = np.empty((2, 4, BLOCK), np.uint64)
+    W = np.empty((2, 4, BLOCK))
+    n_blocks = (k1 - k0 + BLOCK - 1) // BLOCK
+    cur = 0
+    _bilinear_block(k0, min(BLOCK, k1 - k0), uv, idx, by_index, w, h, nc, mode, P[0], U, V, O[0], W[0])
+    for b in range(n_blocks):
+        s = k0 + b * BLOCK
+        n = min(BLOCK, k1 - s)
+        nxt = 1 - cur
+        n2 = 0
+        if b + 1 < n_blocks:
+            n2 = min(BLOCK, k1 - s - BLOCK)
+            _bilinear_block(s + BLOCK, n2, uv, idx, by_index, w, h, nc, mode, P[nxt], U, V, O[nxt], W[nxt])
+        Pc, Oc, Wc, On = P[cur], O[cur], W[cur], O[nxt]
+        for t in range(np.uint64(n)):
+            if not by_index and t < n2:
+                prefetch(buf, On[0, t])
+                prefetch(buf, On[2, t])
+            p = Pc[t]
+            for ch in range(nc):
+                out[p, np.uint64(ch)] = bilinear_at(buf, Oc[0, t], Oc[1, t], Oc[2, t], Oc[3, t], Wc[0, t], Wc[1, t], Wc[2, t], Wc[3, t], ch)
+            for ch in range(nc, n_out):
+                out[p, np.uint64(ch)] = out[p, 0]
+        cur = nxt
+
+
+def fast_wrap(texture, w: int, h: int) -> bool:
+    """Whether lookups in a w x h level of ``texture`` wrap without a branch (`wrap_index_fast`):
+    clamp, or repeat or mirror of powers of two on both sides (border: no)."""
+    mode = texture.wrap_code
+    return mode == CLAMP or (mode in (REPEAT, MIRROR) and w & (w - 1) == 0 and h & (h - 1) == 0)
+
+
+@njit(cache=True, inline="always")
+def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n_out, fast):
     """out[p, ch] = the lookup at uv[p] for every channel of ``out`` (a texture with one channel
     fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1); over a list of uv (not
     ``by_index``: any order, random lookups among them) the texels PREFETCH_AHEAD lookups ahead are
@@ -50,7 +145,8 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
     (7.3 against 2.6 ms for a 1024^2 point frame, paired in one process), and so did writing through
     a view ``out[p]`` per pixel, each view a reference-counted object. Indices are unsigned
     (`aliasing.jit`). ``nc`` and ``n_out`` are the texture's and ``out``'s channel counts, passed
-    in so that the frames' loops have them as constants (`shade_pixels`)."""
+    in so that the frames' loops have them as constants (`shade_pixels`). ``fast``: the wrap
+    needs no branch (`fast_wrap`), and bilinear runs `_bilinear_blocks`."""
     h, w = tex.shape[0], tex.shape[1]
     buf = tex.reshape(-1)
     end = np.uint64(k1)
@@ -65,6 +161,8 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
                 out[p, np.uint64(ch)] = texel_flat(buf, 0, w, i, j, nc, ch, border)
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
+    elif fast:
+        _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out)
     else:
         for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
@@ -86,31 +184,31 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
 
 
 @njit(**KERNEL)
-def _points_rows(k0, k1, kind, tex, mode, border, uv, out):
-    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False, tex.shape[2], out.shape[1])
+def _points_rows(k0, k1, kind, tex, mode, border, uv, out, fast):
+    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False, tex.shape[2], out.shape[1], fast)
 
 
 @njit(parallel=True, **KERNEL)
-def _points(kind, tex, mode, border, uv, out):
+def _points(kind, tex, mode, border, uv, out, fast):
     """out[k] = the lookup at uv[k]: the public ``sample``, the same inlined lookup as `_pixels`
     without the pixel index array (random lookups were measured 10-15% slower through it)."""
     n = uv.shape[0]
     for c in prange(n_chunks(n)):
-        _points_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv, out)
+        _points_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv, out, fast)
 
 
 @njit(**KERNEL)
-def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image):
+def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image, fast):
     # flat (H W, C) views, made once per range: a pixel's row and column would cost an integer
     # division per lookup; a frame's 3 channels as constants (`shade_pixels`)
-    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, 3), idx, k0, k1, True, 3, 3)
+    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, 3), idx, k0, k1, True, 3, 3, fast)
 
 
 @njit(parallel=True, **KERNEL)
-def _pixels(kind, tex, mode, border, uv_image, idx, image):
+def _pixels(kind, tex, mode, border, uv_image, idx, image, fast):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _pixels_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv_image, idx, image)
+        _pixels_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv_image, idx, image, fast)
 
 
 def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
@@ -119,7 +217,7 @@ def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
     uv, _ = check_inputs(texture, uv, jacobian, footprint=False)
     n = len(uv)
     out = np.empty((n, texture.channels))
-    _points(kind, texture.linear, texture.wrap_code, texture.border_linear, uv, out)
+    _points(kind, texture.linear, texture.wrap_code, texture.border_linear, uv, out, fast_wrap(texture, texture.width, texture.height))
     return out
 
 
@@ -133,4 +231,4 @@ def shade_pixels(kind: int, texture, uv_image, idx, image):
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"the footprint-free filters shade (H, W, 3) images, got shape {image.shape}")
     tex, border = texture.frame_texels()
-    _pixels(kind, tex, texture.wrap_code, border, uv_image, idx, image)
+    _pixels(kind, tex, texture.wrap_code, border, uv_image, idx, image, fast_wrap(texture, texture.width, texture.height))
