@@ -218,10 +218,11 @@ def test_bilinear_vector_path_equals_the_per_lookup_loop(rng, wrap, size, channe
     indices (the fused pass), for every wrap it serves, uv far outside [0, 1) and a count that
     leaves a part block."""
     from aliasing.filters import _fused
+    from aliasing.filters._common import fast_wrap
 
     w, h = size
     tex = Texture(rng.random((h, w, channels)), wrap=wrap)
-    assert _fused.fast_wrap(tex, w, h)
+    assert fast_wrap(tex, w, h)
     n = 3000 + 17
     uv = np.ascontiguousarray(rng.random((n, 2)) * 6.0 - 3.0)
     a, b = np.full((n, channels), np.nan), np.full((n, channels), np.nan)
@@ -239,7 +240,7 @@ def test_bilinear_vector_path_equals_the_per_lookup_loop(rng, wrap, size, channe
 
 
 def test_bilinear_vector_path_is_not_used_where_it_does_not_apply(rng):
-    from aliasing.filters import _fused
+    from aliasing.filters._common import fast_wrap
 
     for wrap, w, h in (("border", 64, 64), ("repeat", 48, 64), ("mirror", 64, 48)):
-        assert not _fused.fast_wrap(Texture(rng.random((h, w, 3)), wrap=wrap), w, h), (wrap, w, h)
+        assert not fast_wrap(Texture(rng.random((h, w, 3)), wrap=wrap), w, h), (wrap, w, h)

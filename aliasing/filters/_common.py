@@ -13,7 +13,7 @@ from aliasing.errors import FilterError
 from aliasing.footprint import texel_jacobian
 from aliasing.raster.fragments import JacobianTerms
 from aliasing.raster.interpolate import uv_jacobian_at
-from aliasing.texture.wrap import texel_coordinate, wrap_index
+from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index, wrap_index_fast
 
 #: Largest |texel coordinate| a lookup accepts: 2^51, where a double still resolves half a texel.
 MAX_TEXEL_COORD = float(2**51)
@@ -61,6 +61,13 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     if not math.isfinite(_extent(jacobian)):
         raise FilterError("jacobian holds NaN or inf; footprints must be finite")
     return np.ascontiguousarray(uv), np.ascontiguousarray(jacobian)
+
+
+def fast_wrap(texture, w: int, h: int) -> bool:
+    """Whether lookups in a w x h level of ``texture`` wrap without a branch (`wrap_index_fast`):
+    clamp, or repeat or mirror of powers of two on both sides (border: no)."""
+    mode = texture.wrap_code
+    return mode == CLAMP or (mode in (REPEAT, MIRROR) and w & (w - 1) == 0 and h & (h - 1) == 0)
 
 
 def fused_applies(texture, fragments, image, options) -> bool:
@@ -157,17 +164,22 @@ def point_lookup(tex, u, v, mode, border, out):
 
 
 @njit(cache=True, inline="always")
-def bilinear_setup(u, v, w, h, mode):
-    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the notes' formula at (u, v)
-    in a w x h level; computed once per lookup and shared by all channels."""
+def texel_cell(u, v, w, h):
+    """The cell of texel centres around (u, v) in a w x h level: its corner (i, j) = floor of the
+    texel coordinates (`texel_coordinate`), unwrapped, and the fractions (a, b) of the notes' formula."""
     x = texel_coordinate(u, w)
     y = texel_coordinate(v, h)
     fi = math.floor(x)
     fj = math.floor(y)
-    i = np.int64(fi)
-    j = np.int64(fj)
-    return (wrap_index(i, w, mode), wrap_index(i + 1, w, mode),
-            wrap_index(j, h, mode), wrap_index(j + 1, h, mode), x - fi, y - fj)
+    return np.int64(fi), np.int64(fj), x - fi, y - fj
+
+
+@njit(cache=True, inline="always")
+def bilinear_setup(u, v, w, h, mode):
+    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the notes' formula at (u, v)
+    in a w x h level; computed once per lookup and shared by all channels."""
+    i, j, a, b = texel_cell(u, v, w, h)
+    return wrap_index(i, w, mode), wrap_index(i + 1, w, mode), wrap_index(j, h, mode), wrap_index(j + 1, h, mode), a, b
 
 
 @njit(cache=True, inline="always")
@@ -195,6 +207,21 @@ def corner_offsets(base, w, nc, i0, i1, j0, j1):
     r1 = j1 * w
     return (ub + np.uint64(r0 + i0) * unc, ub + np.uint64(r0 + i1) * unc,
             ub + np.uint64(r1 + i0) * unc, ub + np.uint64(r1 + i1) * unc)
+
+
+@njit(cache=True, inline="always")
+def bilinear_offsets(u, v, w, h, base, nc, mode):
+    """`bilinear_setup`, `bilinear_weights` and `corner_offsets` of the lookup at (u, v) in a w x h
+    level stored from ``buf[base]`` with nc channels, where the wrap needs no branch
+    (`wrap_index_fast`: mode clamp, or repeat or mirror of powers of two): the four texels'
+    offsets and weights (o00, o10, o01, o11, w00, w10, w01, w11), the same values. With the mode a
+    constant, a loop over lookups of these compiles to vector code (the vector paths of
+    `aliasing.filters._fused` and `_mip`)."""
+    i, j, a, b = texel_cell(u, v, w, h)
+    w00, w10, w01, w11 = bilinear_weights(a, b)
+    o00, o10, o01, o11 = corner_offsets(base, w, nc, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
+                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
+    return o00, o10, o01, o11, w00, w10, w01, w11
 
 
 @njit(cache=True, inline="always")

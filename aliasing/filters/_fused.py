@@ -9,17 +9,15 @@ every process, 1.4-3 s a command)."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_setup, bilinear_weights, check_inputs, corner_offsets,
-                                      point_setup, texel_flat)
-from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index_fast
+from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_offsets, bilinear_setup, bilinear_weights, check_inputs,
+                                      corner_offsets, fast_wrap, point_setup, texel_flat)
+from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT
 from aliasing.jit import CHUNK, KERNEL, PREFETCH_AHEAD, n_chunks, prefetch
 
-__all__ = ["POINT", "BILINEAR", "sample", "shade_pixels", "fast_wrap"]
+__all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
 
 POINT, BILINEAR = 0, 1
 
@@ -49,27 +47,11 @@ BLOCK = 64
 
 
 @njit(cache=True, inline="always")
-def _bilinear_offsets(u, v, w, h, nc, mode):
-    """`bilinear_setup`, `bilinear_weights` and `corner_offsets` of the lookup at (u, v) where
-    the wrap needs no branch (`wrap_index_fast`): the four texels' offsets and their weights."""
-    x = texel_coordinate(u, w)
-    y = texel_coordinate(v, h)
-    fi = math.floor(x)
-    fj = math.floor(y)
-    i = np.int64(fi)
-    j = np.int64(fj)
-    w00, w10, w01, w11 = bilinear_weights(x - fi, y - fj)
-    o00, o10, o01, o11 = corner_offsets(0, w, nc, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
-                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
-    return o00, o10, o01, o11, w00, w10, w01, w11
-
-
-@njit(cache=True, inline="always")
 def _bilinear_setup(n, U, V, w, h, nc, mode, O, W):
     """Offsets and weights of a block's lookups from its uv (U, V): with ``mode`` a constant, a
     loop without branches or gathers, which LLVM makes vector code of."""
     for t in range(np.uint64(n)):
-        O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = _bilinear_offsets(U[t], V[t], w, h, nc, mode)
+        O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = bilinear_offsets(U[t], V[t], w, h, 0, nc, mode)
 
 
 @njit(cache=True, inline="always")
@@ -126,13 +108,6 @@ def _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out):
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
         cur = nxt
-
-
-def fast_wrap(texture, w: int, h: int) -> bool:
-    """Whether lookups in a w x h level of ``texture`` wrap without a branch (`wrap_index_fast`):
-    clamp, or repeat or mirror of powers of two on both sides (border: no)."""
-    mode = texture.wrap_code
-    return mode == CLAMP or (mode in (REPEAT, MIRROR) and w & (w - 1) == 0 and h & (h - 1) == 0)
 
 
 @njit(cache=True, inline="always")

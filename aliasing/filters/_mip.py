@@ -8,11 +8,11 @@ from functools import partial
 import numpy as np
 from numba import njit, prange
 
-from aliasing.filters._common import bilinear_at, bilinear_setup, bilinear_weights, corner_offsets, pixel_jacobian, sample_on_row, shade_fused, texel_flat
+from aliasing.filters._common import bilinear_at, bilinear_offsets, bilinear_setup, bilinear_weights, corner_offsets, fast_wrap, pixel_jacobian, sample_on_row, shade_fused, texel_flat
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
-from aliasing.texture.wrap import BORDER, CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index_fast
+from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
@@ -184,18 +184,9 @@ BLOCK = 64
 
 @njit(cache=True, inline="always")
 def _offsets_in(w, h, base, u, v, mode, weight):
-    """`level_setup` in an RGB level of size w x h at ``base`` where no texel is the border and
-    the wrap needs no branch (`wrap_index_fast`): the four texels' offsets in the packed buffer
-    and their weights, the same values `level_setup` and `corner_offsets` give."""
-    x = texel_coordinate(u, w)
-    y = texel_coordinate(v, h)
-    fi = math.floor(x)
-    fj = math.floor(y)
-    i = np.int64(fi)
-    j = np.int64(fj)
-    w00, w10, w01, w11 = bilinear_weights(x - fi, y - fj)
-    o00, o10, o01, o11 = corner_offsets(base, w, 3, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
-                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
+    """`level_setup` in an RGB level of size w x h at ``base`` where the wrap needs no branch
+    (`bilinear_offsets`): the four texels' offsets and their weights times ``weight``."""
+    o00, o10, o01, o11, w00, w10, w01, w11 = bilinear_offsets(u, v, w, h, base, 3, mode)
     return o00, o10, o01, o11, w00 * weight, w10 * weight, w01 * weight, w11 * weight
 
 
@@ -237,6 +228,17 @@ def _block_setup(n, off, widths, heights, D, U, V, F, uniform, mode, nearest, O,
         _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W)
 
 
+@njit(cache=True, inline="always")
+def _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, nearest, O, W):
+    """`_block_setup` with ``mode`` a constant in each of its copies."""
+    if mode == REPEAT:
+        _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, nearest, O, W)
+    elif mode == MIRROR:
+        _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, nearest, O, W)
+    else:
+        _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, nearest, O, W)
+
+
 @njit(**KERNEL)
 def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode, nearest, image):
     """`_mip_pixel_rows` for an RGB texture into an RGB image, the wrap one of
@@ -274,21 +276,11 @@ def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode,
             lo = min(lo, d)
             hi = max(hi, d)
         uniform = lo == hi
-        # the mode and the rule constants in each copy of the set-up loop (`wrap_index_fast`)
+        # the rule and the mode constants in each copy of the set-up loop (`wrap_index_fast`)
         if nearest:
-            if mode == REPEAT:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, True, O, W)
-            elif mode == MIRROR:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, True, O, W)
-            else:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, True, O, W)
+            _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, True, O, W)
         else:
-            if mode == REPEAT:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, False, O, W)
-            elif mode == MIRROR:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, False, O, W)
-            else:
-                _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, False, O, W)
+            _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, False, O, W)
         for t in range(np.uint64(n)):
             p = P[t]
             c0 = bilinear_at(buf, O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t], 0)
@@ -309,12 +301,9 @@ def _mip_blocks(buf, off, widths, heights, uv_image, idx, lam, mode, nearest, im
 
 
 def _vector_path(texture, widths, heights, image) -> bool:
-    """Whether `_mip_blocks` applies: an RGB texture into an RGB image, clamp, or repeat or mirror
-    with every level packed a power of two on both sides."""
-    mode = texture.wrap_code
-    if texture.channels != 3 or image.shape[2] != 3 or mode == BORDER:
-        return False
-    return mode == CLAMP or all(int(n) & (int(n) - 1) == 0 for n in (*widths, *heights))
+    """Whether `_mip_blocks` applies: an RGB texture into an RGB image, every packed level's
+    wrap without a branch (`fast_wrap`)."""
+    return texture.channels == 3 and image.shape[2] == 3 and all(fast_wrap(texture, int(w), int(h)) for w, h in zip(widths, heights))
 
 
 @njit(parallel=True, **KERNEL)
