@@ -212,11 +212,10 @@ def test_footprint_free_frames_and_lookups_equal_a_numpy_oracle(name, channels, 
 @pytest.mark.parametrize("wrap, size", [("repeat", (64, 32)), ("mirror", (32, 64)), ("clamp", (64, 32)), ("clamp", (40, 24))])
 @pytest.mark.parametrize("channels", [1, 3, 4])
 def test_bilinear_vector_path_equals_the_per_lookup_loop(rng, wrap, size, channels):
-    """The bilinear loops' vector path (`_fused._bilinear_blocks`: blocks of lookups set up in a
-    loop LLVM makes vector code of, the next block's texels prefetched) gives bit for bit what the
-    per-lookup loop gives, over a list of uv (the public ``sample``) and over a frame's pixel
-    indices (the fused pass), for every wrap it serves, uv far outside [0, 1) and a count that
-    leaves a part block."""
+    """The public bilinear lookups' vector path (`_fused._bilinear_blocks`: blocks of lookups set
+    up in a loop LLVM makes vector code of, the next block's texels prefetched) gives bit for bit
+    what the per-lookup loop gives, for every wrap it serves, uv far outside [0, 1) and a count
+    that leaves a part block."""
     from aliasing.filters import _fused
     from aliasing.filters._common import fast_wrap
 
@@ -230,13 +229,6 @@ def test_bilinear_vector_path_equals_the_per_lookup_loop(rng, wrap, size, channe
     _fused._points(_fused.BILINEAR, tex.linear, tex.wrap_code, tex.border_linear, uv, b, False)
     assert not np.isnan(a).any()
     np.testing.assert_array_equal(a, b)
-    frame_tex, border = tex.frame_texels()
-    idx = np.sort(rng.choice(n, n // 2, replace=False)).astype(np.int64)
-    img_a, img_b = np.zeros((1, n, 3)), np.zeros((1, n, 3))
-    _fused._pixels(_fused.BILINEAR, frame_tex, tex.wrap_code, border, uv.reshape(1, n, 2), idx, img_a, True)
-    _fused._pixels(_fused.BILINEAR, frame_tex, tex.wrap_code, border, uv.reshape(1, n, 2), idx, img_b, False)
-    np.testing.assert_array_equal(img_a, img_b)
-    assert np.count_nonzero(img_a.reshape(-1, 3).any(axis=1)) > 0.9 * len(idx)
 
 
 def test_bilinear_vector_path_is_not_used_where_it_does_not_apply(rng):

@@ -13,7 +13,7 @@ from aliasing.errors import FilterError
 from aliasing.footprint import texel_jacobian
 from aliasing.raster.fragments import JacobianTerms
 from aliasing.raster.interpolate import uv_jacobian_at
-from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index, wrap_index_fast
+from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_index, wrap_index_select
 
 #: Largest |texel coordinate| a lookup accepts: 2^51, where a double still resolves half a texel.
 MAX_TEXEL_COORD = float(2**51)
@@ -214,13 +214,13 @@ def bilinear_offsets(u, v, w, h, base, nc, mode):
     """`bilinear_setup`, `bilinear_weights` and `corner_offsets` of the lookup at (u, v) in a w x h
     level stored from ``buf[base]`` with nc channels, where the wrap needs no branch
     (`wrap_index_fast`: mode clamp, or repeat or mirror of powers of two): the four texels'
-    offsets and weights (o00, o10, o01, o11, w00, w10, w01, w11), the same values. With the mode a
-    constant, a loop over lookups of these compiles to vector code (the vector paths of
-    `aliasing.filters._fused` and `_mip`)."""
+    offsets and weights (o00, o10, o01, o11, w00, w10, w01, w11), the same values. The wrap is
+    `wrap_index_select`'s: a loop over lookups of these compiles to vector code (the vector paths
+    of `aliasing.filters._fused` and `_mip`)."""
     i, j, a, b = texel_cell(u, v, w, h)
     w00, w10, w01, w11 = bilinear_weights(a, b)
-    o00, o10, o01, o11 = corner_offsets(base, w, nc, wrap_index_fast(i, w, mode), wrap_index_fast(i + 1, w, mode),
-                                        wrap_index_fast(j, h, mode), wrap_index_fast(j + 1, h, mode))
+    o00, o10, o01, o11 = corner_offsets(base, w, nc, wrap_index_select(i, w, mode), wrap_index_select(i + 1, w, mode),
+                                        wrap_index_select(j, h, mode), wrap_index_select(j + 1, h, mode))
     return o00, o10, o01, o11, w00, w10, w01, w11
 
 

@@ -14,7 +14,6 @@ from numba import njit, prange
 
 from aliasing.filters._common import (bilinear_at, bilinear_combine, bilinear_offsets, bilinear_setup, bilinear_weights, check_inputs,
                                       corner_offsets, fast_wrap, point_setup, texel_flat)
-from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT
 from aliasing.jit import CHUNK, KERNEL, PREFETCH_AHEAD, n_chunks, prefetch
 
 __all__ = ["POINT", "BILINEAR", "sample", "shade_pixels"]
@@ -41,54 +40,47 @@ def _prefetch_lookup(kind, buf, w, h, nc, u, v):
         prefetch(buf, (min(j + np.uint64(1), np.uint64(h - 1)) * uw + i) * unc)
 
 
-#: Lookups per block of the bilinear loops' vector path (`_bilinear_blocks`): its arrays fit in
-#: the first-level cache.
+#: Lookups per block of the public bilinear lookups' vector path (`_bilinear_blocks`): its
+#: arrays fit in the first-level cache.
 BLOCK = 64
 
 
 @njit(cache=True, inline="always")
 def _bilinear_setup(n, U, V, w, h, nc, mode, O, W):
-    """Offsets and weights of a block's lookups from its uv (U, V): with ``mode`` a constant, a
-    loop without branches or gathers, which LLVM makes vector code of."""
+    """Offsets and weights of a block's lookups from its uv (U, V): a loop without branches or
+    gathers (`bilinear_offsets`), which LLVM makes vector code of."""
     for t in range(np.uint64(n)):
         O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t] = bilinear_offsets(U[t], V[t], w, h, 0, nc, mode)
 
 
 @njit(cache=True, inline="always")
-def _bilinear_block(s, n, uv, idx, by_index, w, h, nc, mode, P, U, V, O, W):
-    """Lookups s, ..., s + n - 1: their pixels, uv and set-up into the block's arrays."""
+def _bilinear_block(s, n, uv, w, h, nc, mode, U, V, O, W):
+    """Lookups s, ..., s + n - 1: their uv and set-up into the block's arrays."""
     for t in range(np.uint64(n)):
         k = np.uint64(s) + t
-        p = np.uint64(idx[k]) if by_index else k
-        P[t] = p
-        U[t] = uv[p, 0]
-        V[t] = uv[p, 1]
-    # the mode a constant in each copy of the set-up loop
-    if mode == REPEAT:
-        _bilinear_setup(n, U, V, w, h, nc, REPEAT, O, W)
-    elif mode == MIRROR:
-        _bilinear_setup(n, U, V, w, h, nc, MIRROR, O, W)
-    else:
-        _bilinear_setup(n, U, V, w, h, nc, CLAMP, O, W)
+        U[t] = uv[k, 0]
+        V[t] = uv[k, 1]
+    _bilinear_setup(n, U, V, w, h, nc, mode, O, W)
 
 
 @njit(cache=True, inline="always")
-def _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out):
-    """The bilinear loop of `_lookup_range` where the wrap needs no branch (`fast_wrap`), per
-    block of BLOCK lookups: the set-up of the next block (`_bilinear_block`, vector code), then
-    this block's texel reads and sums (`bilinear_at`, the same values as the per-lookup loop);
-    over a list of uv (not ``by_index``) the next block's texel rows are asked for
-    (`aliasing.jit.prefetch`) one per lookup of this one, from the offsets it will read."""
+def _bilinear_blocks(tex, mode, uv, out, k0, k1, nc, n_out):
+    """The public ``sample``'s bilinear lookups where the wrap needs no branch (`fast_wrap`), per
+    block of BLOCK lookups: the set-up of the next block (`_bilinear_block`, vector code) and
+    its texel rows asked for (`aliasing.jit.prefetch`, one per lookup of this block, from the
+    offsets it will read), then this block's texel reads and sums (`bilinear_at`: the same values
+    as `_lookup_range`). 1M random lookups: 1.33-1.36x faster than `_lookup_range` on a 1024^2
+    texture, 1.5x on 64^2 (paired). The frames' pass keeps `_lookup_range`: through this its
+    first compile took 12 s longer for 1.11x on the 1024^2 example bilinear frame."""
     h, w = tex.shape[0], tex.shape[1]
     buf = tex.reshape(-1)
-    P = np.empty((2, BLOCK), np.uint64)
     U = np.empty(BLOCK)
     V = np.empty(BLOCK)
     O = np.empty((2, 4, BLOCK), np.uint64)
     W = np.empty((2, 4, BLOCK))
     n_blocks = (k1 - k0 + BLOCK - 1) // BLOCK
     cur = 0
-    _bilinear_block(k0, min(BLOCK, k1 - k0), uv, idx, by_index, w, h, nc, mode, P[0], U, V, O[0], W[0])
+    _bilinear_block(k0, min(BLOCK, k1 - k0), uv, w, h, nc, mode, U, V, O[0], W[0])
     for b in range(n_blocks):
         s = k0 + b * BLOCK
         n = min(BLOCK, k1 - s)
@@ -96,13 +88,13 @@ def _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out):
         n2 = 0
         if b + 1 < n_blocks:
             n2 = min(BLOCK, k1 - s - BLOCK)
-            _bilinear_block(s + BLOCK, n2, uv, idx, by_index, w, h, nc, mode, P[nxt], U, V, O[nxt], W[nxt])
-        Pc, Oc, Wc, On = P[cur], O[cur], W[cur], O[nxt]
+            _bilinear_block(s + BLOCK, n2, uv, w, h, nc, mode, U, V, O[nxt], W[nxt])
+        Oc, Wc, On = O[cur], W[cur], O[nxt]
         for t in range(np.uint64(n)):
-            if not by_index and t < n2:
+            if t < n2:
                 prefetch(buf, On[0, t])
                 prefetch(buf, On[2, t])
-            p = Pc[t]
+            p = np.uint64(s) + t
             for ch in range(nc):
                 out[p, np.uint64(ch)] = bilinear_at(buf, Oc[0, t], Oc[1, t], Oc[2, t], Oc[3, t], Wc[0, t], Wc[1, t], Wc[2, t], Wc[3, t], ch)
             for ch in range(nc, n_out):
@@ -111,7 +103,7 @@ def _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out):
 
 
 @njit(cache=True, inline="always")
-def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n_out, fast):
+def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n_out):
     """out[p, ch] = the lookup at uv[p] for every channel of ``out`` (a texture with one channel
     fills them all), p = idx[k] (``by_index``) or k, for k in [k0, k1); over a list of uv (not
     ``by_index``: any order, random lookups among them) the texels PREFETCH_AHEAD lookups ahead are
@@ -120,8 +112,7 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
     (7.3 against 2.6 ms for a 1024^2 point frame, paired in one process), and so did writing through
     a view ``out[p]`` per pixel, each view a reference-counted object. Indices are unsigned
     (`aliasing.jit`). ``nc`` and ``n_out`` are the texture's and ``out``'s channel counts, passed
-    in so that the frames' loops have them as constants (`shade_pixels`). ``fast``: the wrap
-    needs no branch (`fast_wrap`), and bilinear runs `_bilinear_blocks`."""
+    in so that the frames' loops have them as constants (`shade_pixels`)."""
     h, w = tex.shape[0], tex.shape[1]
     buf = tex.reshape(-1)
     end = np.uint64(k1)
@@ -136,8 +127,6 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
                 out[p, np.uint64(ch)] = texel_flat(buf, 0, w, i, j, nc, ch, border)
             for ch in range(nc, n_out):
                 out[p, np.uint64(ch)] = out[p, 0]
-    elif fast:
-        _bilinear_blocks(tex, mode, uv, out, idx, k0, k1, by_index, nc, n_out)
     else:
         for k in range(np.uint64(k0), end):
             p = np.uint64(idx[k]) if by_index else k
@@ -160,7 +149,10 @@ def _lookup_range(kind, tex, mode, border, uv, out, idx, k0, k1, by_index, nc, n
 
 @njit(**KERNEL)
 def _points_rows(k0, k1, kind, tex, mode, border, uv, out, fast):
-    _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False, tex.shape[2], out.shape[1], fast)
+    if fast and kind == BILINEAR:
+        _bilinear_blocks(tex, mode, uv, out, k0, k1, tex.shape[2], out.shape[1])
+    else:
+        _lookup_range(kind, tex, mode, border, uv, out, np.empty(0, np.int64), k0, k1, False, tex.shape[2], out.shape[1])
 
 
 @njit(parallel=True, **KERNEL)
@@ -173,17 +165,17 @@ def _points(kind, tex, mode, border, uv, out, fast):
 
 
 @njit(**KERNEL)
-def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image, fast):
+def _pixels_rows(k0, k1, kind, tex, mode, border, uv_image, idx, image):
     # flat (H W, C) views, made once per range: a pixel's row and column would cost an integer
     # division per lookup; a frame's 3 channels as constants (`shade_pixels`)
-    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, 3), idx, k0, k1, True, 3, 3, fast)
+    _lookup_range(kind, tex, mode, border, uv_image.reshape(-1, 2), image.reshape(-1, 3), idx, k0, k1, True, 3, 3)
 
 
 @njit(parallel=True, **KERNEL)
-def _pixels(kind, tex, mode, border, uv_image, idx, image, fast):
+def _pixels(kind, tex, mode, border, uv_image, idx, image):
     n = idx.shape[0]
     for c in prange(n_chunks(n)):
-        _pixels_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv_image, idx, image, fast)
+        _pixels_rows(c * CHUNK, min(n, (c + 1) * CHUNK), kind, tex, mode, border, uv_image, idx, image)
 
 
 def sample(kind: int, texture, uv, jacobian=None) -> np.ndarray:
@@ -206,4 +198,4 @@ def shade_pixels(kind: int, texture, uv_image, idx, image):
     if image.ndim != 3 or image.shape[2] != 3:
         raise ValueError(f"the footprint-free filters shade (H, W, 3) images, got shape {image.shape}")
     tex, border = texture.frame_texels()
-    _pixels(kind, tex, texture.wrap_code, border, uv_image, idx, image, fast_wrap(texture, texture.width, texture.height))
+    _pixels(kind, tex, texture.wrap_code, border, uv_image, idx, image)

@@ -12,7 +12,6 @@ from aliasing.filters._common import bilinear_at, bilinear_offsets, bilinear_set
 from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters.lod import LOD_RULE_CODES, lambda_of, rho_of
 from aliasing.filters.options import FilterOptions
-from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT
 
 __all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bilinear_in_level", "linear_levels", "nearest_level", "top_level", "levels_read"]
 
@@ -194,7 +193,7 @@ def _offsets_in(w, h, base, u, v, mode, weight):
 def _uniform_setup(n, off, widths, heights, d1, d2, U, V, F, mode, nearest, O, W):
     """The block's set-up where every pixel reads the same level(s) d1 (and d2): the levels'
     sizes and offsets loop constants, every other value read from and written to the block's
-    arrays in order; with ``mode`` and ``nearest`` constants, a loop LLVM makes vector code of."""
+    arrays in order; with ``nearest`` a constant, a loop LLVM makes vector code of."""
     w1, h1, b1 = widths[d1], heights[d1], off[d1]
     w2, h2, b2 = widths[d2], heights[d2], off[d2]
     for t in range(np.uint64(n)):
@@ -218,25 +217,6 @@ def _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W):
             d2 = D[t] & 63
             O[4, t], O[5, t], O[6, t], O[7, t], W[4, t], W[5, t], W[6, t], W[7, t] = _offsets_in(
                 widths[d2], heights[d2], off[d2], U[t], V[t], mode, f)
-
-
-@njit(cache=True, inline="always")
-def _block_setup(n, off, widths, heights, D, U, V, F, uniform, mode, nearest, O, W):
-    if uniform:
-        _uniform_setup(n, off, widths, heights, D[0] >> 6, D[0] & 63, U, V, F, mode, nearest, O, W)
-    else:
-        _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W)
-
-
-@njit(cache=True, inline="always")
-def _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, nearest, O, W):
-    """`_block_setup` with ``mode`` a constant in each of its copies."""
-    if mode == REPEAT:
-        _block_setup(n, off, widths, heights, D, U, V, F, uniform, REPEAT, nearest, O, W)
-    elif mode == MIRROR:
-        _block_setup(n, off, widths, heights, D, U, V, F, uniform, MIRROR, nearest, O, W)
-    else:
-        _block_setup(n, off, widths, heights, D, U, V, F, uniform, CLAMP, nearest, O, W)
 
 
 @njit(**KERNEL)
@@ -275,12 +255,13 @@ def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode,
             D[t] = d
             lo = min(lo, d)
             hi = max(hi, d)
-        uniform = lo == hi
-        # the rule and the mode constants in each copy of the set-up loop (`wrap_index_fast`)
-        if nearest:
-            _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, True, O, W)
+        # one level (pair) for the whole block: a loop of vector code, the rule a constant in each copy
+        if lo == hi and nearest:
+            _uniform_setup(n, off, widths, heights, lo >> 6, lo & 63, U, V, F, mode, True, O, W)
+        elif lo == hi:
+            _uniform_setup(n, off, widths, heights, lo >> 6, lo & 63, U, V, F, mode, False, O, W)
         else:
-            _block_setup_in(n, off, widths, heights, D, U, V, F, uniform, mode, False, O, W)
+            _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W)
         for t in range(np.uint64(n)):
             p = P[t]
             c0 = bilinear_at(buf, O[0, t], O[1, t], O[2, t], O[3, t], W[0, t], W[1, t], W[2, t], W[3, t], 0)

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "wrap_index_fast", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
+__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "wrap_index_fast", "wrap_index_select", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
 
 REPEAT, MIRROR, CLAMP, BORDER = 0, 1, 2, 3
 WRAP_MODES = {"repeat": REPEAT, "mirror": MIRROR, "clamp": CLAMP, "border": BORDER}
@@ -26,17 +26,43 @@ def wrap_code(mode: str) -> int:
 
 
 @njit(cache=True, inline="always")
+def _repeat_pow2(i, n):
+    return i & (n - 1)  # two's-complement AND is the floor modulo
+
+
+@njit(cache=True, inline="always")
+def _mirror_pow2(i, n):
+    k = i & (2 * n - 1)
+    return k if k < n else 2 * n - 1 - k
+
+
+@njit(cache=True, inline="always")
+def _clamp(i, n):
+    return min(max(i, 0), n - 1)
+
+
+@njit(cache=True, inline="always")
 def wrap_index_fast(i, n, mode):
     """`wrap_index` where it needs no branch on i: repeat and mirror of a power of two n, clamp of
     any n (mode is one of these three: the caller checks). Repeat: two's-complement AND is the
-    floor modulo; mirror: the same on period 2n, reflected; clamp: min and max. A loop whose mode
-    is a constant compiles this to vector code."""
+    floor modulo; mirror: the same on period 2n, reflected; clamp: min and max."""
     if mode == REPEAT:
-        return i & (n - 1)
+        return _repeat_pow2(i, n)
     if mode == MIRROR:
-        k = i & (2 * n - 1)
-        return k if k < n else 2 * n - 1 - k
-    return min(max(i, 0), n - 1)
+        return _mirror_pow2(i, n)
+    return _clamp(i, n)
+
+
+@njit(cache=True, inline="always")
+def wrap_index_select(i, n, mode):
+    """`wrap_index_fast` without a branch on the mode either: the three forms computed and one
+    selected (for n not a power of two only clamp's is meaningful, and only it is selected). A
+    loop of these over texels is vector code whatever the mode, in one compiled copy: one copy per
+    mode, the mode a constant in each, had tripled the first compile of the loops using it."""
+    r = _repeat_pow2(i, n)
+    m = _mirror_pow2(i, n)
+    c = _clamp(i, n)
+    return r if mode == REPEAT else (m if mode == MIRROR else c)
 
 
 @njit(cache=True, inline="always")
@@ -50,8 +76,13 @@ def wrap_index(i, n, mode):
     # The forms without a branch on i come first: they hold in range too, and a branch on whether
     # i is in range, taken one way or the other across a frame, made a 1024^2 trilinear frame's
     # lookups 1.20x slower (bilinear 1.21x, point 1.12x; the example frame, paired, same values).
-    if mode == CLAMP or ((mode == REPEAT or mode == MIRROR) and n & (n - 1) == 0):
-        return wrap_index_fast(i, n, mode)
+    pow2 = n & (n - 1) == 0
+    if mode == REPEAT and pow2:
+        return _repeat_pow2(i, n)
+    if mode == MIRROR and pow2:
+        return _mirror_pow2(i, n)
+    if mode == CLAMP:
+        return _clamp(i, n)
     if 0 <= i < n:
         return i  # in range: every mode leaves it alone (no division)
     if mode == REPEAT:
