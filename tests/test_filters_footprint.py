@@ -356,3 +356,14 @@ def test_sat_is_the_exact_box_mean_inside_and_across_periods(rng, wrap):
     for k, (u, v, eu, ev) in enumerate(boxes):
         cx, cy, ex, ey = u * tex.width, v * tex.height, eu * tex.width, ev * tex.height
         np.testing.assert_allclose(got[k], _box_oracle(tex, cx - ex, cx + ex, cy - ey, cy + ey), rtol=0, atol=1.6e-12, err_msg=f"box {k}")
+
+
+def test_rip_lods_are_the_log2_of_the_box_extents_per_axis():
+    """`rip.rip_lods` (public): lambda_u = log2(|du/dx| + |du/dy|), lambda_v = log2(|dv/dx| +
+    |dv/dy|) in texels, clamped to each axis' coarsest level (a 64 x 64 texture: 6)."""
+    from aliasing.filters.rip import rip_lods
+
+    tex = checkerboard(64, 8)
+    jac = np.array([[[4.0, 0.0], [0.0, 1.0]], [[2.0, 2.0], [0.5, -1.5]], [[1e3, 0.0], [0.0, 8.0]]])
+    got = rip_lods(tex, jac, FilterOptions())
+    np.testing.assert_allclose(got, [[2.0, 0.0], [2.0, 1.0], [6.0, 3.0]], atol=1e-12)

@@ -122,3 +122,31 @@ def test_fill_and_index_takes_any_truthy_mask_and_refuses_a_mismatched_image_or_
     for fill in (fill_and_index, fill_uncovered):  # the kernels read colour[0..C-1] unchecked
         with pytest.raises(ValueError, match=r"colour must hold 3 numbers, one per channel of the image, got shape \(2,\)"):
             fill(np.ones((4, 6, 3)), mask.astype(bool), [0.0, 0.0])
+
+
+def test_fragments_of_an_overwritten_frame_refuse_to_make_ids_or_the_jacobian():
+    """Once a later frame is rasterized into the same buffers, an earlier frame's per-pixel
+    triangles are the later frame's: its ids and Jacobian are refused with a clear error
+    instead of being made from tables that do not describe them (the kernels check no bounds)."""
+    from aliasing.filters import FilterOptions
+    from aliasing.render import shade
+
+    buffers = FrameBuffers()
+    first = _scene("trilinear")
+    a = rasterize([o.mesh for o in first.objects], first.camera, buffers=buffers)
+    kept = a.object_id.copy()  # made while current: fine
+    second = _scene("trilinear", obliquity=10.0)
+    rasterize([o.mesh for o in second.objects], second.camera, buffers=buffers)
+    assert np.array_equal(a.object_id, kept)  # made before: kept (a cached value)
+    for make in (lambda: a.triangle_id, lambda: a.duv, lambda: a.texel_jacobian(64, 64),
+                 lambda: shade(a, [first.textures[o.texture] for o in first.objects], "trilinear", FilterOptions(), (0.0, 0.0, 0.0))):
+        with pytest.raises(ValueError, match="FrameBuffers now hold a later frame"):
+            make()
+
+
+def test_texel_jacobian_is_zero_where_no_triangle_covers():
+    scene = _scene("trilinear")
+    f = rasterize([o.mesh for o in scene.objects], scene.camera)
+    assert (~f.mask).any()
+    np.testing.assert_array_equal(f.texel_jacobian(64, 64, where=~f.mask), 0.0)
+    np.testing.assert_array_equal(f.texel_jacobian(64, 64), f.duv[f.mask] * np.array([[64.0], [64.0]]))

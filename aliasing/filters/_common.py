@@ -98,6 +98,7 @@ def shade_fused(body, texture, fragments, idx, image, options, diagnostics) -> b
     `fused_applies` says it does not apply."""
     if not fused_applies(texture, fragments, image, options):
         return False
+    fragments.check_current()  # (its per-pixel triangles must be its own: the kernels do not check bounds)
     body(texture, fragments.uv, fragments.jacobian_terms.args(), idx, float(texture.width), float(texture.height), image, options, diagnostics)
     return True
 

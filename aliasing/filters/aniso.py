@@ -95,8 +95,8 @@ def _aniso_kernel(buf, off, widths, heights, nc, q, w0, h0, uv_image, jac, idx, 
 
 
 def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):
-    """The one body of `sample` and `shade_pixels`: levels and probe counts from the Jacobian
-    buffer, then the probes' mean written into ``image`` at the flat pixel indices ``idx``."""
+    """The one body of `sample` and `shade_pixels`: levels and probe counts from the Jacobian's
+    terms, then the probes' mean written into ``image`` at the flat pixel indices ``idx``."""
     pyr = texture.mip(options.linear_light)
     q = pyr.n_levels - 1
     rule = LOD_RULE_CODES[options.lod_rule]

@@ -37,6 +37,7 @@ from aliasing.jit import CHUNK, KERNEL, n_chunks
 from aliasing.filters._mip import level_channel, level_setup, levels_read, linear_levels, top_level
 from aliasing.filters.lod import lambda_of
 from aliasing.filters.options import FilterOptions
+from aliasing.raster.fragments import JacobianTerms
 
 __all__ = ["sample", "shade_pixels", "rip_lods", "DESCRIPTOR"]
 
@@ -57,9 +58,11 @@ def _rip_lods(jac, uv_image, idx, jw, jh, bias, min_lod, max_lod, qu, qv, out):
 def rip_lods(texture, jacobian, options) -> np.ndarray:
     """(lambda_u, lambda_v) per pixel (N, 2), clamped to each axis' coarsest level."""
     pyr = texture.rip(options.linear_light)
+    jacobian = np.ascontiguousarray(jacobian, dtype=np.float64)
     n = len(jacobian)
     out = np.empty((n, 2))
-    _rip_lods(np.ascontiguousarray(jacobian, dtype=np.float64).reshape(1, n, 2, 2), np.arange(n, dtype=np.int64), 1.0, 1.0,
+    # the (N, 2, 2) Jacobian as terms of one constant triangle per lookup (no uv is read)
+    _rip_lods(JacobianTerms.explicit(jacobian).args(), np.zeros((1, n, 2)), np.arange(n, dtype=np.int64), 1.0, 1.0,
               options.lod_bias, options.min_lod, options.max_lod, float(pyr.n_levels_u - 1), float(pyr.n_levels_v - 1), out)
     return out
 
@@ -101,7 +104,7 @@ def _rip_kernel(buf, off, widths, heights, nc, nj, qu, qv, uv_image, idx, lam, m
 
 
 def _shade(texture, uv_image, jac, idx, jw, jh, image, options, diagnostics):
-    """The one body of `sample` and `shade_pixels`: levels from the Jacobian buffer, then lookups
+    """The one body of `sample` and `shade_pixels`: levels from the Jacobian's terms, then lookups
     written into ``image`` at the flat pixel indices ``idx``."""
     pyr = texture.rip(options.linear_light)
     qu, qv = pyr.n_levels_u - 1, pyr.n_levels_v - 1

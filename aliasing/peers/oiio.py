@@ -106,9 +106,9 @@ def draw(scene, mode: str, fragments, options) -> PeerImage:
             {"border": "Black"} if not np.any(tex.border_linear[:3]) else {}), f"oiio:{mode}")
         sel = mask & (fragments.object_id == k) if len(scene.objects) > 1 else mask
         jobs.append((texture_file(tex), wrap, tex.channels, np.flatnonzero(sel)))
+    duv = fragments.duv.reshape(-1, 2, 2)  # (made from the Jacobian's terms: ours, not the peer's time)
     t1 = time.perf_counter()
     uv = fragments.uv.reshape(-1, 2)
-    duv = fragments.duv.reshape(-1, 2, 2)
     flat = rgb.reshape(-1, 3)
     for path, wrap, nc, idx in jobs:
         opt.swrap = opt.twrap = getattr(oiio.Wrap, wrap)

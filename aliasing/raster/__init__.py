@@ -65,7 +65,8 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         the triangles' Jacobian terms are part of ``setup``).
     buffers : FrameBuffers, optional
         Write the fragments into this reused memory instead of new arrays (no page faults after
-        the first frame); the returned fragments are overwritten by the next frame made with it.
+        the first frame); the returned fragments are overwritten by the next frame made with it,
+        and from then on refuse to make their ids or Jacobian (`Fragments.check_current`).
     """
     if interpolation not in INTERPOLATIONS:
         raise SceneError(f"interpolation must be one of {', '.join(INTERPOLATIONS)}, got {interpolation!r}")
@@ -126,8 +127,11 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
         tot = counts.sum(axis=0)
         counters.update(triangles=n_in, clipped_triangles=clip_stats.get("cut", 0), culled_triangles=clip_stats.get("dropped", 0), perspective_pixels=int(tot[0]), depth_tests=int(tot[1]),
                         pixels_written=int(tot[2]), jacobians=int(tot[2]) if jacobian else 0)
+    if buffers is not None:
+        buffers.generation += 1  # (fragments of an earlier frame in these buffers refuse to make ids or the Jacobian)
     return Fragments(
         mask=mask, depth=depth if depth_test else None, z=zcam if want_z else None, raster_triangle=tri_out, uv=uv_out,
         bary=bary_out if extras else None, source_triangle=np.concatenate(all_tri), source_object=np.concatenate(all_obj),
         jacobian_terms=None if terms is None else JacobianTerms(tri_out.reshape(-1), zcam.reshape(-1), *terms), buffers=buffers,
+        generation=0 if buffers is None else buffers.generation,
     )

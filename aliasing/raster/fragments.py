@@ -67,7 +67,8 @@ class Fragments:
     source_triangle, source_object : int32 (T,)   per rasterized triangle, its triangle within
                                 its object and the object's index in the scene
     jacobian_terms : JacobianTerms   the exact uv Jacobian, made per pixel where it is read (None
-                                when rasterized with ``jacobian=False``)
+                                when rasterized with ``jacobian=False``); it is made from ``uv``,
+                                so change a copy of uv, never these fragments' own
 
     Made on first use from these (and kept; into the frame's `FrameBuffers` when it has them):
 
@@ -88,6 +89,15 @@ class Fragments:
     source_object: np.ndarray
     jacobian_terms: JacobianTerms = None
     buffers: "FrameBuffers" = field(default=None, repr=False)
+    generation: int = field(default=0, repr=False)
+
+    def check_current(self):
+        """Refuse to make anything from these fragments once a later frame has been rasterized
+        into their `FrameBuffers`: their per-pixel arrays then hold that frame's triangles, which
+        this frame's per-triangle tables do not describe (reading them would run past their end)."""
+        if self.buffers is not None and self.buffers.generation != self.generation:
+            raise ValueError("these fragments' FrameBuffers now hold a later frame: copy what you keep of a frame "
+                             "(or give each frame you keep its own FrameBuffers) before rasterizing the next one")
 
     @property
     def shape(self) -> tuple:
@@ -95,16 +105,19 @@ class Fragments:
 
     @cached_property
     def triangle_id(self) -> np.ndarray:
+        self.check_current()
         return self._per_triangle("triangle_id", self.source_triangle)
 
     @cached_property
     def object_id(self) -> np.ndarray:
+        self.check_current()
         return self._per_triangle("object_id", self.source_object)
 
     @cached_property
     def duv(self):
         if self.jacobian_terms is None:
             return None
+        self.check_current()
         h, w = self.shape
         out = allocator(self.buffers)("duv", (h, w, 2, 2))
         _fill_jacobian(self.jacobian_terms.args(), self.uv, out)
@@ -120,6 +133,7 @@ class Fragments:
         (default: the covered ones): row 0 scaled by W, row 1 by H."""
         if self.jacobian_terms is None:
             raise ValueError("these fragments were rasterized with jacobian=False; rasterize again with jacobian=True")
+        self.check_current()
         sel = self.mask if where is None else where
         return gather_jacobian(self.jacobian_terms.args(), self.uv, np.flatnonzero(sel), float(width), float(height))
 
@@ -165,6 +179,8 @@ class FrameBuffers:
 
     def __init__(self):
         self._arrays: dict = {}
+        #: Frames rasterized into these buffers so far (`Fragments.check_current`).
+        self.generation = 0
 
     def get(self, name: str, shape: tuple, dtype=np.float64) -> np.ndarray:
         """The array ``name`` of this shape and dtype, uninitialised: the one kept from the last
@@ -196,11 +212,16 @@ def allocator(buffers: FrameBuffers | None):
 
 @njit(cache=True, parallel=True)
 def gather_jacobian(terms, uv_image, idx, width, height):
-    """J (N, 2, 2) in texels per pixel for flat pixel indices ``idx``: du rows times W, dv rows times H."""
+    """J (N, 2, 2) in texels per pixel for flat pixel indices ``idx``: du rows times W, dv rows
+    times H; 0 at a pixel no triangle covers."""
     uv = uv_image.reshape(-1, 2)
+    tri = terms[0]
     out = np.empty((idx.shape[0], 2, 2))
     for k in prange(idx.shape[0]):
         p = np.uint64(idx[k])
+        if tri[p] < 0:
+            out[k, 0, 0] = out[k, 0, 1] = out[k, 1, 0] = out[k, 1, 1] = 0.0
+            continue
         a, b, c, d = uv_jacobian_at(terms, uv, p)
         out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(a, b, c, d, width, height)
     return out
