@@ -35,15 +35,16 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     h, w = fragments.shape
     get = allocator(buffers)
     image = get("image", (h, w, 3))
-    ids = fragments.object_id if len(textures) > 1 else None  # (made on first use: one texture needs no ids)
-    if len(textures) > 1:
+    several = len(textures) > 1
+    ids = fragments.object_id if several else None  # (made on first use: one texture needs no ids)
+    if several:
         fill_uncovered(image, fragments.mask, background)  # every covered pixel is shaded below
         if fragments.mask.any() and int(ids.max()) >= len(textures):
             raise ValueError(f"shade() needs one texture per object: got {len(textures)} textures for {int(ids.max()) + 1} objects")
     else:  # one texture: the background and the covered pixels' indices in one pass
         covered = fill_and_index(image, fragments.mask, background, get("pixel_indices", (h * w,), np.int64))
     for k, tex in enumerate(textures):
-        idx = fragments.pixel_indices(ids == k) if len(textures) > 1 else covered
+        idx = fragments.pixel_indices(ids == k) if several else covered
         if not len(idx):
             continue
         # the filter's fused pass where it has one and it applies; else gather -> sample -> scatter
@@ -56,7 +57,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
             gtri = global_triangles(fragments.mask, fragments.object_id, fragments.triangle_id, object_offsets(meshes))
             jac = quad_jacobian(maps, gtri, idx, tex.width, tex.height)
         else:
-            jac = fragments.texel_jacobian(tex.width, tex.height, ids == k if len(textures) > 1 else None)
+            jac = fragments.texel_jacobian(tex.width, tex.height, indices=idx)
         kw = {} if diagnostics is None else {"diagnostics": diagnostics}
         colours = desc.sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped

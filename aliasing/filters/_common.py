@@ -64,7 +64,7 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
 
 
 def fast_wrap(texture, w: int, h: int) -> bool:
-    """Whether lookups in a w x h level of ``texture`` wrap without a branch (`wrap_index_fast`):
+    """Whether lookups in a w x h level of ``texture`` wrap without a branch (`wrap_index_select`):
     clamp, or repeat or mirror of powers of two on both sides (border: no)."""
     mode = texture.wrap_code
     return mode == CLAMP or (mode in (REPEAT, MIRROR) and w & (w - 1) == 0 and h & (h - 1) == 0)
@@ -213,11 +213,10 @@ def corner_offsets(base, w, nc, i0, i1, j0, j1):
 @njit(cache=True, inline="always")
 def bilinear_offsets(u, v, w, h, base, nc, mode):
     """`bilinear_setup`, `bilinear_weights` and `corner_offsets` of the lookup at (u, v) in a w x h
-    level stored from ``buf[base]`` with nc channels, where the wrap needs no branch
-    (`wrap_index_fast`: mode clamp, or repeat or mirror of powers of two): the four texels'
-    offsets and weights (o00, o10, o01, o11, w00, w10, w01, w11), the same values. The wrap is
-    `wrap_index_select`'s: a loop over lookups of these compiles to vector code (the vector paths
-    of `aliasing.filters._fused` and `_mip`)."""
+    level stored from ``buf[base]`` with nc channels, where the wrap needs no branch (`fast_wrap`):
+    the four texels' offsets and weights (o00, o10, o01, o11, w00, w10, w01, w11), the same
+    values. The wrap is `wrap_index_select`'s: a loop over lookups of these compiles to vector
+    code (the vector paths of `aliasing.filters._fused` and `_mip`)."""
     i, j, a, b = texel_cell(u, v, w, h)
     w00, w10, w01, w11 = bilinear_weights(a, b)
     o00, o10, o01, o11 = corner_offsets(base, w, nc, wrap_index_select(i, w, mode), wrap_index_select(i + 1, w, mode),

@@ -222,7 +222,7 @@ def _mixed_setup(n, off, widths, heights, D, U, V, F, mode, nearest, O, W):
 @njit(**KERNEL)
 def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode, nearest, image):
     """`_mip_pixel_rows` for an RGB texture into an RGB image, the wrap one of
-    `wrap_index_fast`'s (no border texel), per block of BLOCK pixels: (1) each pixel's uv and
+    `fast_wrap`'s (no border texel), per block of BLOCK pixels: (1) each pixel's uv and
     level(s) gathered into the block's arrays, (2) the texel offsets and weights, in a loop
     with no branch and no gather where the block reads one level (or pair), which LLVM makes
     vector code of, (3) the texel reads and the notes' sums (`bilinear_at`, the same order). The

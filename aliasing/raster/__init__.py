@@ -114,11 +114,10 @@ def rasterize(meshes, camera: Camera, interpolation: str = "perspective", *, jac
     uv = np.ascontiguousarray(np.concatenate(all_uv))
     screen = camera.project(cam) if len(cam) else np.zeros((0, 3, 2))  # (T, 3, 2)
     sx, sy, zv = np.ascontiguousarray(screen[..., 0]), np.ascontiguousarray(screen[..., 1]), np.ascontiguousarray(cam[..., 2])
-    persp_auto = perspective_auto
     affine = interpolation == "affine"
-    terms = jacobian_terms(sx, sy, zv, uv, camera.is_perspective, affine, persp_auto) if jacobian else None
+    terms = jacobian_terms(sx, sy, zv, uv, camera.is_perspective, affine, perspective_auto) if jacobian else None
     t3 = time.perf_counter()
-    raster_kernel(sx, sy, zv, uv, float(camera.near), float(camera.far), camera.is_perspective, affine, want_z, extras, persp_auto,
+    raster_kernel(sx, sy, zv, uv, float(camera.near), float(camera.far), camera.is_perspective, affine, want_z, extras, perspective_auto,
                   depth_test, depth, zcam, tri_out, uv_out, bary_out, mask, counts)
     t4 = time.perf_counter()
     if timings is not None:

@@ -128,14 +128,15 @@ class Fragments:
         _fill_per_triangle(self.raster_triangle, values.astype(np.int32, copy=False), out)
         return out
 
-    def texel_jacobian(self, width: int, height: int, where=None) -> np.ndarray:
+    def texel_jacobian(self, width: int, height: int, where=None, *, indices=None) -> np.ndarray:
         """Jacobian J in texels per pixel for a W x H texture, (N, 2, 2) for the pixels ``where``
-        (default: the covered ones): row 0 scaled by W, row 1 by H."""
+        (default: the covered ones), or for the flat pixel ``indices`` when given: row 0 scaled
+        by W, row 1 by H."""
         if self.jacobian_terms is None:
             raise ValueError("these fragments were rasterized with jacobian=False; rasterize again with jacobian=True")
         self.check_current()
-        sel = self.mask if where is None else where
-        return gather_jacobian(self.jacobian_terms.args(), self.uv, np.flatnonzero(sel), float(width), float(height))
+        idx = self.pixel_indices(where) if indices is None else np.asarray(indices, dtype=np.int64)
+        return gather_jacobian(self.jacobian_terms.args(), self.uv, idx, float(width), float(height))
 
     def pixel_indices(self, where=None) -> np.ndarray:
         """Flat indices (row-major) of the pixels ``where`` (default: the covered ones)."""
@@ -152,19 +153,23 @@ def _fill_per_triangle(tri, values, out):
             out[r, c] = values[t] if t >= 0 else -1
 
 
+@njit(cache=True, inline="always")
+def _jacobian_or_zero(terms, uv, p):
+    """`uv_jacobian_at` of flat pixel p, or 0 where no triangle covers it (whose -1 indexes no
+    row of the tables)."""
+    if terms[0][p] < 0:
+        return 0.0, 0.0, 0.0, 0.0
+    return uv_jacobian_at(terms, uv, p)
+
+
 @njit(cache=True, parallel=True)
 def _fill_jacobian(terms, uv_image, out):
     """The (H, W, 2, 2) uv Jacobian from the terms (`uv_jacobian_at`), 0 where empty."""
     h, w = uv_image.shape[0], uv_image.shape[1]
     uv = uv_image.reshape(-1, 2)
-    tri = terms[0]
     for r in prange(h):
         for c in range(w):
-            p = np.uint64(r * w + c)
-            if tri[p] < 0:
-                out[r, c, 0, 0] = out[r, c, 0, 1] = out[r, c, 1, 0] = out[r, c, 1, 1] = 0.0
-            else:
-                out[r, c, 0, 0], out[r, c, 0, 1], out[r, c, 1, 0], out[r, c, 1, 1] = uv_jacobian_at(terms, uv, p)
+            out[r, c, 0, 0], out[r, c, 0, 1], out[r, c, 1, 0], out[r, c, 1, 1] = _jacobian_or_zero(terms, uv, np.uint64(r * w + c))
 
 
 class FrameBuffers:
@@ -215,14 +220,9 @@ def gather_jacobian(terms, uv_image, idx, width, height):
     """J (N, 2, 2) in texels per pixel for flat pixel indices ``idx``: du rows times W, dv rows
     times H; 0 at a pixel no triangle covers."""
     uv = uv_image.reshape(-1, 2)
-    tri = terms[0]
     out = np.empty((idx.shape[0], 2, 2))
     for k in prange(idx.shape[0]):
-        p = np.uint64(idx[k])
-        if tri[p] < 0:
-            out[k, 0, 0] = out[k, 0, 1] = out[k, 1, 0] = out[k, 1, 1] = 0.0
-            continue
-        a, b, c, d = uv_jacobian_at(terms, uv, p)
+        a, b, c, d = _jacobian_or_zero(terms, uv, np.uint64(idx[k]))
         out[k, 0, 0], out[k, 0, 1], out[k, 1, 0], out[k, 1, 1] = texel_jacobian(a, b, c, d, width, height)
     return out
 

@@ -3,8 +3,8 @@
 Read top to bottom: per triangle, (1) set up canonical edge functions and the top-left rule,
 (2) per row, find the exact span of pixel centres it covers, (3) compute screen barycentrics
 alpha', (4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv,
-the triangle, the depth z the exact Jacobian is made of and the barycentrics. Rows are split into bands run in parallel; a band owns
-its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
+the triangle, the depth z the exact Jacobian is made of and the barycentrics. Rows are split
+into bands run in parallel; a band owns its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
 plan knows) there is no z-buffer to write, and a span is written by a loop without branches,
 which compiles to SIMD code.
 """

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from numba import njit
 
-__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "wrap_index_fast", "wrap_index_select", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
+__all__ = ["WRAP_MODES", "wrap_code", "wrap_index", "wrap_index_select", "texel_coordinate", "REPEAT", "MIRROR", "CLAMP", "BORDER"]
 
 REPEAT, MIRROR, CLAMP, BORDER = 0, 1, 2, 3
 WRAP_MODES = {"repeat": REPEAT, "mirror": MIRROR, "clamp": CLAMP, "border": BORDER}
@@ -42,23 +42,14 @@ def _clamp(i, n):
 
 
 @njit(cache=True, inline="always")
-def wrap_index_fast(i, n, mode):
-    """`wrap_index` where it needs no branch on i: repeat and mirror of a power of two n, clamp of
-    any n (mode is one of these three: the caller checks). Repeat: two's-complement AND is the
-    floor modulo; mirror: the same on period 2n, reflected; clamp: min and max."""
-    if mode == REPEAT:
-        return _repeat_pow2(i, n)
-    if mode == MIRROR:
-        return _mirror_pow2(i, n)
-    return _clamp(i, n)
-
-
-@njit(cache=True, inline="always")
 def wrap_index_select(i, n, mode):
-    """`wrap_index_fast` without a branch on the mode either: the three forms computed and one
-    selected (for n not a power of two only clamp's is meaningful, and only it is selected). A
-    loop of these over texels is vector code whatever the mode, in one compiled copy: one copy per
-    mode, the mode a constant in each, had tripled the first compile of the loops using it."""
+    """`wrap_index` without a branch on i or on the mode, for repeat and mirror of a power of two
+    n and clamp of any n (the caller checks: `aliasing.filters._common.fast_wrap`): the three
+    branch-free forms computed and one selected (for n not a power of two only clamp's is
+    meaningful, and only it is selected). Repeat: two's-complement AND is the floor modulo;
+    mirror: the same on period 2n, reflected; clamp: min and max. A loop of these over texels is
+    vector code whatever the mode, in one compiled copy: one copy per mode, the mode a constant
+    in each, had tripled the first compile of the loops using it."""
     r = _repeat_pow2(i, n)
     m = _mirror_pow2(i, n)
     c = _clamp(i, n)
