@@ -23,6 +23,7 @@ __all__ = [
     "AlignmentError",
     "ViewError",
     "SchedulerError",
+    "PluginError",
     "suggest",
 ]
 
@@ -83,6 +84,11 @@ class OutputError(AliasingError, OSError):
 class AlignmentError(AliasingError, ValueError):
     """A frame made elsewhere (a peer's, or one given to ``aliasing score``) does not line up with
     the scene: wrong size, mirrored, flipped, shifted, sRGB-encoded (`aliasing.alignment`)."""
+
+
+class PluginError(AliasingError, ImportError):
+    """A plug-in (``--plugin``, a study's or scene's ``plugins``, an entry point) cannot be found,
+    failed to import, or cannot be sent to a study's worker processes."""
 
 
 def suggest(name: str, valid) -> str:

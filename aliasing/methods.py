@@ -87,6 +87,11 @@ def parse_method(name) -> Method:
         return Method(name, "reference")
     if isinstance(name, str) and name in filter_names():
         return Method(name, "filter")
+    from aliasing.filters.registry import broken_plugins
+
+    broken = broken_plugins()
+    if isinstance(name, str) and name in broken:  # an installed plug-in of that name failed to load: say so
+        raise FilterError(broken[name])
     valid = method_names()
     raise FilterError(f"unknown method {name!r}{suggest(name, valid) if isinstance(name, str) else ''}; valid: {', '.join(valid)} "
                       f"(peers take modes after the prefix: {'; '.join(f.grammar for f in _FAMILIES.values())})")

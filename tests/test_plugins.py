@@ -82,7 +82,7 @@ def entry_point_plugin(tmp_path, monkeypatch):
     monkeypatch.setattr(registry, "_entry_points_loaded", False)
     yield
     registry._REGISTRY.pop("ss4", None)
-    registry._FROM_ENTRY_POINTS.discard("ss4")
+    registry._FROM_ENTRY_POINTS.pop("ss4", None)
 
 
 def test_an_entry_point_filter_appears_in_render_plan_study_check_and_report(entry_point_plugin, tmp_path, capsys):

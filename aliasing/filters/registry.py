@@ -3,22 +3,28 @@
 Built-in filters register themselves from `aliasing.filters`; a filter from another package is
 found through the entry-point group ``aliasing.filters`` (each entry point names a
 `FilterDescriptor`, or a function returning one), loaded the first time a name is looked up; a
-script registers one with `register_filter`. Everything else (render, plan, studies, check, the
+plug-in file or module (`aliasing.plugins`: ``--plugin``, a study's or scene's ``plugins``), a
+script or a notebook registers one with `register_filter`. Everything else (render, plan, studies, check, the
 report, the views) asks this registry, so a registered filter appears everywhere with no edit to
 the project.
 """
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+
 from aliasing.errors import FilterError, suggest
 from aliasing.filters.descriptor import FilterDescriptor
 
-__all__ = ["register_filter", "unregister_filter", "get_descriptor", "filter_names", "descriptors", "plugin_modules", "ENTRY_POINT_GROUP"]
+__all__ = ["register_filter", "unregister_filter", "get_descriptor", "filter_names", "descriptors", "broken_plugins", "origin",
+           "entry_point_plugins", "ENTRY_POINT_GROUP"]
 
 ENTRY_POINT_GROUP = "aliasing.filters"
 _REGISTRY: dict[str, FilterDescriptor] = {}
 _BUILTIN: set[str] = set()
-_FROM_ENTRY_POINTS: set[str] = set()
+_FROM_ENTRY_POINTS: dict = {}  # filter name -> its importlib.metadata.EntryPoint
+_BROKEN: dict[str, str] = {}  # entry-point name -> why it failed to load
 _entry_points_loaded = False
 
 
@@ -46,37 +52,65 @@ def unregister_filter(name: str) -> None:
 
 
 def _load_entry_points() -> None:
+    """Register the filters of the ``aliasing.filters`` entry points, once per process. One that
+    fails to load is named once in a warning and remembered: commands that do not use it go on,
+    and asking for its filter fails with its import error (`broken_plugins`)."""
     global _entry_points_loaded
     if _entry_points_loaded:
         return
     _entry_points_loaded = True
+    import warnings
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(ep, "dist", None)
+        where = f"the filter plug-in {ep.name!r} ({ep.value}, entry point group {ENTRY_POINT_GROUP!r}" + (
+            f", distribution {dist.name} {dist.version})" if dist is not None else ")")
         try:
             obj = ep.load()
             desc = obj() if callable(obj) and not isinstance(obj, FilterDescriptor) else obj
-        except Exception as e:  # a broken plug-in must not break the toolkit: name it
-            raise FilterError(f"the filter plug-in {ep.name!r} ({ep.value}, entry point group {ENTRY_POINT_GROUP!r}) failed to load: "
-                              f"{type(e).__name__}: {e}") from None
-        if not isinstance(desc, FilterDescriptor):
-            raise FilterError(f"the filter plug-in {ep.name!r} ({ep.value}) must name a FilterDescriptor, got {type(desc).__name__}")
-        if desc.name not in _REGISTRY:
-            register_filter(desc)
-            _FROM_ENTRY_POINTS.add(desc.name)
+            if not isinstance(desc, FilterDescriptor):
+                raise FilterError(f"it must name a FilterDescriptor (or a function returning one), got {type(desc).__name__}")
+            if desc.name not in _REGISTRY:
+                register_filter(desc)
+                _FROM_ENTRY_POINTS[desc.name] = ep
+        except Exception as e:  # a broken plug-in must not break the toolkit: name it once, fail only where it is used
+            why = " ".join(f"{type(e).__name__}: {e}".split()) if not isinstance(e, FilterError) else " ".join(str(e).split())
+            _BROKEN[ep.name] = f"{where} failed to load: {why}; fix or uninstall that distribution"
+            warnings.warn(f"aliasing: {_BROKEN[ep.name]} (commands that do not use {ep.name!r} go on)", RuntimeWarning, stacklevel=2)
 
 
-def plugin_modules() -> tuple:
-    """The modules that define the filters scripts registered with `register_filter` (not the
-    built-in ones, not those from entry points, which every process finds by itself): a study's
-    worker processes import them, which registers the filters there too. A filter defined in a
-    script's ``__main__`` is registered again when the worker re-runs the script's top level."""
-    mods = []
-    for name, d in _REGISTRY.items():
-        if name in _BUILTIN or name in _FROM_ENTRY_POINTS or d.module in ("", "__main__", "__mp_main__"):
-            continue
-        mods.append(d.module)
-    return tuple(dict.fromkeys(mods))
+def broken_plugins() -> dict:
+    """{entry-point name: one-line error} of the entry-point plug-ins that failed to load."""
+    _load_entry_points()
+    return dict(_BROKEN)
+
+
+def origin(name: str) -> str:
+    """Where the filter ``name`` came from: "builtin", "entry point" or "script" (a plug-in
+    file or module, a script, a notebook: `register_filter` called at run time)."""
+    _load_entry_points()
+    if name in _BUILTIN:
+        return "builtin"
+    if name in _FROM_ENTRY_POINTS:
+        return "entry point"
+    return "script"
+
+
+def entry_point_plugins() -> list:
+    """The entry-point plug-ins that registered a filter, as `aliasing.plugins.Plugin` records."""
+    from aliasing.plugins import Plugin, _sha
+
+    _load_entry_points()
+    out = []
+    for name, ep in _FROM_ENTRY_POINTS.items():
+        module = _REGISTRY[name].module if name in _REGISTRY else ep.value.split(":")[0]
+        mod = sys.modules.get(module)
+        file = getattr(mod, "__file__", "") or ""
+        dist = getattr(ep, "dist", None)
+        out.append(Plugin(ep.value, "entry point", module, file, _sha(file), dist.name if dist else "", dist.version if dist else "",
+                          (name,), str(Path(file).resolve().parent) if file else ""))
+    return out
 
 
 def descriptors() -> dict[str, FilterDescriptor]:
@@ -94,6 +128,8 @@ def get_descriptor(name: str) -> FilterDescriptor:
     reg = descriptors()
     if isinstance(name, str) and name in reg:
         return reg[name]
+    if isinstance(name, str) and name in _BROKEN:
+        raise FilterError(_BROKEN[name])
     if name == "reference":
         raise FilterError("'reference' is the ground truth, not a filter: it has no descriptor (aliasing.reference renders it)")
     raise FilterError(f"unknown filter {name!r}{suggest(name, reg) if isinstance(name, str) else ''}; valid filters: {', '.join(reg)}")

@@ -19,17 +19,16 @@ from aliasing.methods import describe
 from aliasing.jit import compile_log
 from aliasing.render import render
 
-__all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "CACHE_VERSION"]
-
-#: Bump when a change alters what a cell computes: cached cells of older versions are recomputed.
-CACHE_VERSION = 9  # 5: metrics over pixel sets (interior by default), texture axis, flip; 6: the reference is exact at silhouettes; 7: raster time into reused buffers; 8: ewa weights from a table (colours move by ~1e-7); 9: lambda by a log2 without a libm call (within 1 ulp + 3.9e-16 of the old one)
+__all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "method_frame", "environment", "with_fingerprints",
+           "fingerprint_of"]
 
 
 def environment() -> dict:
-    import numba
+    """The row's ``env_*`` columns: this package, Python, the machine and the libraries that move
+    numbers (`aliasing.fingerprint.LIBRARIES`)."""
+    from aliasing.fingerprint import library_versions
 
-    return {"aliasing": __version__, "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
-            "machine": platform.machine()}
+    return {"aliasing": __version__, **library_versions(), "machine": platform.machine()}
 
 
 def _texture_identity(study, scenario: dict):
@@ -43,9 +42,32 @@ def _texture_identity(study, scenario: dict):
     return {"table": texture_table(study, name), "sha256": study.texture_digests.get(name)}
 
 
+def with_fingerprints(study):
+    """``study`` with the `aliasing.fingerprint.Fingerprint` of each of its methods made now (so
+    that every key of one run names the code as it was when the run started)."""
+    from aliasing.fingerprint import method_fingerprint
+
+    prints = {f.name: method_fingerprint(f.name) for f in study.filters}
+    prints.setdefault("reference", method_fingerprint("reference"))
+    return dataclasses.replace(study, fingerprints=prints)
+
+
+def fingerprint_of(study, name: str):
+    """The `Fingerprint` of method ``name`` in ``study`` (made now if the study has none yet)."""
+    fp = study.fingerprints.get(name)
+    if fp is None:
+        from aliasing.fingerprint import method_fingerprint
+
+        fp = method_fingerprint(name)
+    return fp
+
+
 def cell_key(study, scenario: dict, fspec) -> str:
-    """Content hash of everything a cell's result depends on."""
-    blob = json.dumps({"v": CACHE_VERSION, "aliasing": __version__, "scene": study.scene, "scenario": scenario,
+    """Content hash of everything a cell's result depends on: the study's settings, the scenario,
+    the method and its options, and the fingerprint of the code that computes it (the method's
+    own, the shared frame path, the reference and metrics, the libraries' versions)."""
+    blob = json.dumps({"aliasing": __version__, "code": fingerprint_of(study, fspec.name).digest,
+                       "reference": fingerprint_of(study, "reference").digest, "scene": study.scene, "scenario": scenario,
                        "filter": fspec.name, "options": str(fspec.options), "metrics": list(study.metrics),
                        "flicker_frames": study.flicker_frames if "flicker" in study.metrics else 0,
                        "repeats": study.repeats, "pixel_sets": list(study.pixel_sets),
@@ -248,6 +270,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         row["reference_error_bound"] = max(float(rc.get("reference_error_bound", 0.0)) for rc in ref_counters)
         row["reference_edge_px"] = int(ref_frame.counters.get("reference_edge_pixels", 0))
         row["time_frame_s"] = t_raster + best
+        row["fingerprint"] = fingerprint_of(study, fspec.name).digest
         row.update({f"env_{k}": v for k, v in environment().items()})
         if frames_dir is not None:
             from aliasing.texture import write_image

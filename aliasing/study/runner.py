@@ -24,7 +24,8 @@ import sys
 import threading
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from multiprocessing import get_context
+from multiprocessing import popen_spawn_posix, spawn
+from multiprocessing.context import SpawnContext, SpawnProcess
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -37,9 +38,8 @@ if TYPE_CHECKING:
     import pandas
 
 from aliasing.errors import ResultsError, SchedulerError, StudyError
-from aliasing.filters.registry import plugin_modules
 from aliasing.jit import compile_log
-from aliasing.study.cells import cell_key, run_scenario
+from aliasing.study.cells import cell_key, run_scenario, with_fingerprints
 
 __all__ = ["run_study", "write_atomic", "load_results", "ResultsError", "estimate_seconds", "check_study_size", "read_cell",
            "NUMERIC_COLUMNS"]
@@ -78,19 +78,34 @@ def _prepare(out: Path):
 
 
 def _study_json(study) -> str:
-    d = dataclasses.asdict(study)
+    """The study as run: its settings, the fingerprint of each method's code (`aliasing.fingerprint`),
+    the libraries' versions and every plug-in (module, file, SHA-256, distribution)."""
+    from aliasing.fingerprint import library_versions
+    from aliasing.plugins import plugin_records
+
+    d = dataclasses.asdict(dataclasses.replace(study, fingerprints={}, plugins=()))
+    d.pop("fingerprints")
     d["filters"] = [{"name": f.name, "label": f.label, "options": dataclasses.asdict(f.options)} for f in study.filters]
+    d["fingerprints"] = {name: fp.record() for name, fp in study.fingerprints.items()}
+    d["libraries"] = library_versions()
+    d["plugins"] = plugin_records()
     return json.dumps(d, indent=2, sort_keys=True, default=float)
 
 
-def _task(study, scenario, filters, frames_dir, full=False):
-    """What a worker runs: one scenario's missing cells. Returns ([(key, row)], what the worker
-    still compiled before its first cell: empty when the compile step covered everything)."""
+def _task(study, scenario, filters, frames_dir, full=False, keys=None, payload=None):
+    """What a worker runs: one scenario's missing cells, stored under ``keys`` (made by the main
+    process: a key names the code the main process fingerprinted). Returns ([(key, row)], what the
+    worker still compiled before its first cell: empty when the compile step covered everything)."""
     from aliasing.study.warmup import ensure_warm
 
+    if payload is not None:  # a Dask worker: the plug-in filters of the main process, once per process
+        from aliasing.plugins import install_payload
+
+        install_payload(payload)
     late = ensure_warm(study)
     rows = run_scenario(study, scenario, filters, frames_dir=frames_dir, full=full)
-    return [(cell_key(study, scenario, f), r) for f, r in zip(filters, rows)], late
+    keys = keys or [cell_key(study, scenario, f) for f in filters]
+    return list(zip(keys, rows, strict=True)), late
 
 
 def _watch_parent(parent: int, period: float = 0.5):
@@ -102,16 +117,50 @@ def _watch_parent(parent: int, period: float = 0.5):
             os._exit(3)
 
 
-def _init_worker(threads: int, parent: int | None = None, plugins: tuple = ()):
-    import importlib
-
+def _init_worker(threads: int, parent: int | None = None, payload: bytes | None = None):
     import numba
 
     numba.set_num_threads(max(1, threads))
-    for module in plugins:  # filters a script registered: importing their module registers them here too
-        importlib.import_module(module)
+    if payload is not None:  # the main process's plug-in filters (files, modules, a script's by value)
+        from aliasing.plugins import install_payload
+
+        install_payload(payload)
     if parent is not None:
         threading.Thread(target=_watch_parent, args=(parent,), daemon=True, name="aliasing-parent-watch").start()
+
+
+class _NoMainPopen(popen_spawn_posix.Popen):
+    """A spawned worker that does not run the calling program's ``__main__`` again: the workers
+    get their plug-in filters from `aliasing.plugins.worker_payload`, so a script without an
+    ``if __name__ == "__main__"`` guard, ``python -`` and a notebook all work."""
+
+    _lock = threading.Lock()
+
+    def _launch(self, process_obj):
+        real = spawn.get_preparation_data
+
+        def without_main(name):
+            data = real(name)
+            data.pop("init_main_from_path", None)
+            data.pop("init_main_from_name", None)
+            return data
+
+        with self._lock:
+            spawn.get_preparation_data = without_main
+            try:
+                super()._launch(process_obj)
+            finally:
+                spawn.get_preparation_data = real
+
+
+class _NoMainProcess(SpawnProcess):
+    @staticmethod
+    def _Popen(process_obj):
+        return _NoMainPopen(process_obj)
+
+
+class _NoMainContext(SpawnContext):
+    Process = _NoMainProcess
 
 
 def estimate_seconds(study, n_cells: int, workers: int) -> float:
@@ -255,6 +304,13 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
     for f in study.filters:  # a peer whose extra is missing fails here, before any work, in one line
         require_method(f.name)
     check_study_size(study, yes)
+    study = with_fingerprints(study)  # the code as it is now names every cell of this run
+    n_local = workers or os.cpu_count() or 1
+    payload = None
+    if scheduler or n_local > 1:  # what the workers need to register this process's plug-in filters (refused here, in one line)
+        from aliasing.plugins import worker_payload
+
+        payload = worker_payload()
     if scheduler:
         _check_scheduler(scheduler)
     out = Path(out)
@@ -268,7 +324,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
         tasks = []
         all_keys = []
         for scenario in study.iter_scenarios():
-            missing = []
+            missing, missing_keys = [], []
             for f in study.filters:
                 key = cell_key(study, scenario, f)
                 all_keys.append(key)
@@ -283,9 +339,10 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
                     except OSError:
                         pass
                 missing.append(f)
+                missing_keys.append(key)
             if missing:
-                tasks.append((scenario, missing))
-        n_cells = sum(len(m) for _, m in tasks)
+                tasks.append((scenario, missing, missing_keys))
+        n_cells = sum(len(m) for _, m, _ in tasks)
         n_workers = 1 if scheduler is None and (workers or os.cpu_count() or 1) == 1 else (workers or os.cpu_count() or 1)
         print(f"study {study.name}: {study.n_scenarios:,} scenarios x {len(study.filters)} filters = {study.n_cells:,} cells, "
               f"{n_cells:,} to compute (about {_duration(estimate_seconds(study, n_cells, n_workers))}"
@@ -309,7 +366,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             except (OSError, TimeoutError) as e:
                 raise SchedulerError(f"--scheduler {scheduler}: cannot connect ({e}); check that a Dask scheduler runs there") from None
             with client:
-                futures = [client.submit(_task, study, s, f, frames_dir, full, pure=False) for s, f in tasks]
+                futures = [client.submit(_task, study, s, f, frames_dir, full, k, payload, pure=False) for s, f, k in tasks]
                 for fut in dask_completed(futures):
                     done(fut.result())
         elif tasks:
@@ -317,14 +374,14 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             n = max(1, min(n, len(tasks)))
             if n == 1:
                 compiled["step"] = _compile_kernels(study, None, progress)
-                for s, f in tasks:
-                    done(_task(study, s, f, frames_dir, full))
+                for s, f, k in tasks:
+                    done(_task(study, s, f, frames_dir, full, k))
             else:
-                ctx = get_context("spawn")  # numba's threads do not survive fork
+                ctx = _NoMainContext()  # spawned (numba's threads do not survive fork), without re-running __main__
                 with ProcessPoolExecutor(n, mp_context=ctx, initializer=_init_worker,
-                                         initargs=((os.cpu_count() or 1) // n, os.getpid(), plugin_modules())) as pool:
+                                         initargs=((os.cpu_count() or 1) // n, os.getpid(), payload)) as pool:
                     compiled["step"] = _compile_kernels(study, pool, progress)
-                    futures = [pool.submit(_task, study, s, f, frames_dir, full) for s, f in tasks]
+                    futures = [pool.submit(_task, study, s, f, frames_dir, full, k) for s, f, k in tasks]
                     for fut in as_completed(futures):
                         done(fut.result())
         bar.close()

@@ -2,6 +2,8 @@
 
 ::
 
+    plugins = ["my_filters.py"] # optional: plug-in files (relative to this file) or modules
+
     [scene]                     # fixed for the whole study
     fov_y = 60
     plane_size = 40             # world units
@@ -67,6 +69,7 @@ from aliasing.filters import FilterOptions
 from aliasing.metrics import get_metric, metric_names
 from aliasing.methods import check_method, check_options, is_peer, method_names, unknown_message
 from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS
+from aliasing.plugins import load_plugins
 from aliasing.texture import BUNDLED_IMAGES
 
 __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES", "StudyError", "CHECKER", "texture_table"]
@@ -106,6 +109,10 @@ class Study:
     pixel_sets: tuple = (DEFAULT_PIXEL_SET,)
     textures: dict = field(default_factory=dict)
     texture_digests: dict = field(default_factory=dict)
+    #: the plug-ins the study file names (`aliasing.plugins.Plugin`), loaded when it was parsed
+    plugins: tuple = ()
+    #: method -> `aliasing.fingerprint.Fingerprint`, made when a run starts (`aliasing.study.cells.with_fingerprints`)
+    fingerprints: dict = field(default_factory=dict, compare=False)
 
     def scenarios(self) -> list[dict]:
         """Every combination of the axes, as dicts (the study's scenarios)."""
@@ -246,10 +253,14 @@ def _textures(src, data, base: Path):
 
 
 def parse_study(data: dict, *, source: str = "<study>", name: str = "study", base: Path | str = ".") -> Study:
-    allowed = ("scene", "axes", "filters", "metrics", "tolerances", "output", "textures")
+    allowed = ("plugins", "scene", "axes", "filters", "metrics", "tolerances", "output", "textures")
     for key in data:
         if key not in allowed:
             _fail(source, key, f"is not a known section{suggest(key, allowed)}; valid: {', '.join(allowed)}")
+    try:  # before the filters: a plug-in registers the names they may use
+        plugins = load_plugins(data.get("plugins", []), base=base, where=f"{source}: plugins")
+    except AliasingError as e:
+        raise StudyError(str(e)) from None
     scene = {"fov_y": 60.0, "plane_size": 40.0, "repeats": 20.0}
     bounds = {"fov_y": (0.0, 180.0), "plane_size": (limits.MIN_LENGTH, limits.MAX_COORD), "repeats": (0.0, limits.MAX_REPEATS)}
     for key, val in _table(source, data, "scene", "fov_y, plane_size, repeats").items():
@@ -342,7 +353,7 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
         if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
             _fail(source, f"tolerances.{key}", f"must be a number >= 0, got {v!r}")
     return Study(name, scene, axes, tuple(filters), tuple(compute), frames, reps, {k: float(v) for k, v in tol.items()},
-                 bool(met.get("save_frames", False)), sets, textures, digests)
+                 bool(met.get("save_frames", False)), sets, textures, digests, plugins)
 
 
 def load_study(path) -> Study:

@@ -1,0 +1,274 @@
+"""Plug-ins: a user's filters (or peer families) from a file or a module, with no packaging.
+
+Ways in, all ending in `aliasing.filters.register_filter`:
+
+- a Python file or an importable module named by ``--plugin FILE_OR_MODULE`` (every command) or by
+  ``plugins = ["my_filters.py", "pkg.module"]`` in a study or scene file (paths relative to that
+  file): importing it runs its ``register_filter`` calls (`load_plugin`);
+- the entry-point group ``aliasing.filters`` of an installed distribution
+  (`aliasing.filters.registry`);
+- ``register_filter`` called from a script or a notebook cell.
+
+A study's worker processes, local or on a Dask cluster, get the same filters from
+`worker_payload`: the text of each plug-in file (run there under the same module name, so the
+workers run exactly the code the study fingerprinted, `aliasing.fingerprint`), module plug-ins by
+name, and filters registered from a script or a notebook cell by value (cloudpickle). No worker
+re-runs the calling script, so a script needs no ``if __name__ == "__main__"`` guard.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import re
+import sys
+from dataclasses import asdict, dataclass
+from importlib import metadata
+from pathlib import Path
+
+from aliasing.errors import PluginError
+
+__all__ = ["Plugin", "load_plugin", "load_plugins", "loaded_plugins", "plugin_records", "worker_payload", "install_payload"]
+
+
+@dataclass(frozen=True)
+class Plugin:
+    """One loaded plug-in: how it was named (``spec``), its ``kind`` ("file", "module", "entry
+    point" or "script"), the module it was loaded as, its file and that file's SHA-256, its
+    distribution and version where it has one, the filters it registered, and ``root``: the
+    folder whose modules it imports count as its code (`aliasing.fingerprint`)."""
+
+    spec: str
+    kind: str
+    module: str
+    file: str = ""
+    sha256: str = ""
+    distribution: str = ""
+    version: str = ""
+    filters: tuple = ()
+    root: str = ""
+
+    def record(self) -> dict:
+        """What a study.json and the report's environment section list."""
+        d = asdict(self)
+        d["filters"] = list(self.filters)
+        return d
+
+
+_LOADED: dict[str, Plugin] = {}
+_INSTALLED_PAYLOAD: set = set()
+
+
+def _is_path(spec: str) -> bool:
+    return spec.endswith(".py") or "/" in spec or "\\" in spec
+
+
+def _registered() -> set:
+    from aliasing.filters.registry import descriptors
+
+    return set(descriptors())
+
+
+def _one_line(e: BaseException) -> str:
+    where = ""
+    tb = e.__traceback__
+    while tb is not None:  # the deepest frame in the plug-in's own file
+        where = f" (line {tb.tb_lineno} of {Path(tb.tb_frame.f_code.co_filename).name})"
+        tb = tb.tb_next
+    return f"{type(e).__name__}: {' '.join(str(e).split())}{where}"
+
+
+def _module_name(path: Path) -> str:
+    stem = re.sub(r"\W", "_", path.stem) or "plugin"
+    return f"aliasing_plugin_{stem}_{hashlib.sha1(str(path).encode()).hexdigest()[:8]}"
+
+
+def _exec_file(module_name: str, path: Path, text: str):
+    """Run a plug-in file's text as module ``module_name`` (in sys.modules before it runs, so that
+    its functions pickle by reference in processes that load it the same way)."""
+    from aliasing.filters.registry import unregister_filter
+
+    old = _LOADED.get(str(path))
+    if old is not None:  # the file changed since it was loaded: its filters are registered again
+        for name in old.filters:
+            unregister_filter(name)
+    spec = importlib.util.spec_from_loader(module_name, loader=None, origin=str(path))
+    module = importlib.util.module_from_spec(spec)
+    module.__file__ = str(path)
+    if str(path.parent) not in sys.path:  # its own helper modules beside it import as they would from a script
+        sys.path.append(str(path.parent))
+    sys.modules[module_name] = module
+    try:
+        exec(compile(text, str(path), "exec"), module.__dict__)
+    except BaseException:
+        sys.modules.pop(module_name, None)
+        raise
+    return module
+
+
+def load_plugin(spec: str, *, base=None, where: str = "--plugin") -> Plugin:
+    """Load the plug-in ``spec`` (a ``.py`` file, relative to ``base``, or a module name) once per
+    process and return what it is; a missing file, an unknown module or an import that fails is
+    a `PluginError` in one line naming ``where``."""
+    if not isinstance(spec, str) or not spec.strip():
+        raise PluginError(f"{where}: a plug-in is a .py file or a module name (e.g. \"my_filters.py\" or \"pkg.filters\"), got {spec!r}")
+    before = _registered()
+    if _is_path(spec):
+        path = Path(spec).expanduser()
+        if not path.is_absolute():
+            path = Path(base or ".") / path
+        path = path.resolve()
+        if not path.is_file():
+            rel = f" (relative paths are taken from {str(Path(base or '.').resolve())!r})" if not Path(spec).is_absolute() else ""
+            raise PluginError(f"{where}: plug-in file {spec!r} does not exist{rel}; give the path of a .py file that calls register_filter")
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as e:
+            raise PluginError(f"{where}: cannot read plug-in file {str(path)!r} ({e}); check the file") from None
+        sha = hashlib.sha256(text.encode()).hexdigest()
+        old = _LOADED.get(str(path))
+        if old is not None and old.sha256 == sha:
+            return old
+        name = _module_name(path)
+        try:
+            _exec_file(name, path, text)
+        except Exception as e:
+            raise PluginError(f"{where}: plug-in file {str(path)!r} failed to import: {_one_line(e)}") from None
+        plugin = Plugin(spec, "file", name, str(path), sha, filters=tuple(sorted(_registered() - before)), root=str(path.parent))
+        _LOADED[str(path)] = plugin
+        return plugin
+    if spec in _LOADED:
+        return _LOADED[spec]
+    try:
+        module = importlib.import_module(spec)
+    except ModuleNotFoundError as e:
+        if e.name and spec.startswith(e.name):
+            raise PluginError(f"{where}: no module named {spec!r} (a plug-in is a .py file or an importable module); "
+                              f"check the name, or give the file's path") from None
+        raise PluginError(f"{where}: plug-in module {spec!r} failed to import: {_one_line(e)}") from None
+    except Exception as e:
+        raise PluginError(f"{where}: plug-in module {spec!r} failed to import: {_one_line(e)}") from None
+    file = getattr(module, "__file__", "") or ""
+    dist, version = _distribution(spec)
+    root = ""
+    if file:
+        top = importlib.import_module(spec.split(".")[0])
+        root = str(Path(top.__file__).resolve().parent) if getattr(top, "__path__", None) else str(Path(file).resolve().parent)
+    plugin = Plugin(spec, "module", spec, file, _sha(file), dist, version, tuple(sorted(_registered() - before)), root)
+    _LOADED[spec] = plugin
+    return plugin
+
+
+def load_plugins(specs, *, base=None, where: str = "plugins") -> tuple:
+    """`load_plugin` of each of ``specs`` (a list of strings), in order; ``where`` names the field."""
+    if isinstance(specs, str):
+        raise PluginError(f"{where} must be a list of plug-in files or modules, got the string {specs!r}; write [{specs!r}]")
+    if not isinstance(specs, (list, tuple)):
+        raise PluginError(f"{where} must be a list of plug-in files or modules (e.g. [\"my_filters.py\"]), got {specs!r}")
+    return tuple(load_plugin(s, base=base, where=f"{where}[{k}]") for k, s in enumerate(specs))
+
+
+def _sha(file: str) -> str:
+    if not file or not Path(file).is_file():
+        return ""
+    from aliasing.fingerprint import file_sha256
+
+    return file_sha256(file)
+
+
+def _distribution(module: str) -> tuple[str, str]:
+    """(distribution, version) that provides ``module``'s top-level package, ("", "") if none."""
+    try:
+        names = metadata.packages_distributions().get(module.split(".")[0], [])
+    except Exception:  # a broken metadata folder on sys.path: no distribution to name
+        return "", ""
+    for dist in names:
+        try:
+            return dist, metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            continue
+    return "", ""
+
+
+def loaded_plugins() -> list:
+    """The plug-ins this process loaded by file or module name, in load order."""
+    return list(_LOADED.values())
+
+
+def _script_filters() -> dict:
+    """{name: descriptor} of the filters registered by something that is neither built in, an
+    entry point, nor a loaded plug-in: a script, a notebook cell, or a module it imported."""
+    from aliasing.filters.registry import descriptors, origin
+
+    covered = {n for p in _LOADED.values() for n in p.filters}
+    return {n: d for n, d in descriptors().items() if origin(n) == "script" and n not in covered}
+
+
+def plugin_records() -> list:
+    """Every plug-in filter known here, as `Plugin.record` dicts: the loaded files and modules,
+    the entry points (with their distribution) and the filters registered from scripts."""
+    from aliasing.filters.registry import entry_point_plugins
+
+    out = [p.record() for p in _LOADED.values()]
+    out += [p.record() for p in entry_point_plugins()]
+    for name, d in _script_filters().items():
+        from aliasing.fingerprint import _origin
+
+        path, _ = _origin(d.module) if d.module not in ("", "__main__", "__mp_main__") else (None, False)
+        out.append(Plugin(d.module or "__main__", "script", d.module or "__main__", str(path or ""), _sha(str(path or "")),
+                          *_distribution(d.module) if path else ("", ""), (name,)).record())
+    return out
+
+
+def worker_payload() -> bytes:
+    """What a study's worker processes need to register this process's plug-in filters: the
+    plug-in files' text, the plug-in modules' names, and the filters registered from a script or
+    a notebook (by value); a filter that cannot be sent is refused in one line."""
+    import cloudpickle
+
+    from aliasing.fingerprint import _origin
+
+    files, modules, by_value = [], [], []
+    for p in _LOADED.values():
+        if p.kind == "file":
+            files.append((p.module, p.file, Path(p.file).read_text(encoding="utf-8")))
+        else:
+            modules.append(p.spec)
+    for name, d in _script_filters().items():
+        importable = d.module not in ("", "__main__", "__mp_main__") and _origin(d.module)[0] is not None
+        if importable:
+            modules.append(d.module)
+            continue
+        try:
+            cloudpickle.dumps(d)
+        except Exception as e:
+            raise PluginError(f"filter {name!r} was registered from {d.module or 'a script'} and cannot be sent to the study's "
+                              f"worker processes ({type(e).__name__}: {' '.join(str(e).split())}); put it in a .py file named in "
+                              f"the study's plugins (or --plugin), or run the study with workers=1") from None
+        by_value.append(d)
+    return cloudpickle.dumps({"files": files, "modules": list(dict.fromkeys(modules)), "descriptors": by_value})
+
+
+def install_payload(payload: bytes) -> None:
+    """Register, in this worker process, the plug-in filters of `worker_payload` (once per payload)."""
+    key = hashlib.sha256(payload).hexdigest()
+    if key in _INSTALLED_PAYLOAD:
+        return
+    import pickle
+
+    from aliasing.filters.registry import descriptors, register_filter
+
+    data = pickle.loads(payload)
+    for module_name, file, text in data["files"]:
+        if module_name not in sys.modules:
+            _exec_file(module_name, Path(file), text)
+            sha = hashlib.sha256(text.encode()).hexdigest()
+            _LOADED[file] = Plugin(file, "file", module_name, file, sha, root=str(Path(file).parent))
+    for module in data["modules"]:
+        importlib.import_module(module)
+    have = descriptors()
+    for d in data["descriptors"]:
+        if have.get(d.name) is not d:
+            register_filter(d, replace=True)
+    _INSTALLED_PAYLOAD.add(key)
