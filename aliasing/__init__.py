@@ -10,3 +10,5 @@ import os
 os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 __version__ = "0.1.0"
+
+import aliasing.jit  # noqa: E402,F401  (numba's cache keyed by content, before any kernel is defined)

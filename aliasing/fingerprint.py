@@ -97,16 +97,30 @@ def _origin(name: str):
     return Path(spec.origin).resolve(), spec.submodule_search_locations is not None
 
 
-def _imported_names(path: Path, module: str, is_package: bool) -> set:
+def _imported_names(path: Path, module: str, is_package: bool, top_level: bool = False) -> set:
     """The absolute module names a source file imports (at any depth: lazy imports in functions
     count); ``from X import Y`` gives X.Y and "X:Y" (X itself counts only if Y is not a submodule:
     a package's ``__init__`` is code of the importer only where a name is taken from it)."""
     st = path.stat()
-    return _imported_names_of(str(path), st.st_size, st.st_mtime_ns, module, is_package)
+    return _imported_names_of(str(path), st.st_size, st.st_mtime_ns, module, is_package, top_level)
+
+
+def _module_level(tree):
+    """The import statements run when a module is imported (not those inside functions)."""
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        if isinstance(node, (ast.Import, ast.ImportFrom)):
+            yield node
+        elif isinstance(node, (ast.If, ast.Try, ast.With)):
+            for key in ("body", "orelse", "finalbody", "handlers"):
+                todo.extend(getattr(node, key, []))
+        elif isinstance(node, ast.ExceptHandler):
+            todo.extend(node.body)
 
 
 @lru_cache(maxsize=4096)
-def _imported_names_of(file: str, size: int, mtime_ns: int, module: str, is_package: bool) -> frozenset:
+def _imported_names_of(file: str, size: int, mtime_ns: int, module: str, is_package: bool, top_level: bool) -> frozenset:
     path = Path(file)
     try:
         tree = ast.parse(path.read_bytes(), filename=str(path))
@@ -114,7 +128,7 @@ def _imported_names_of(file: str, size: int, mtime_ns: int, module: str, is_pack
         return set()
     package = module if is_package else module.rpartition(".")[0]
     names = set()
-    for node in ast.walk(tree):
+    for node in (_module_level(tree) if top_level else ast.walk(tree)):
         if isinstance(node, ast.Import):
             names.update(a.name for a in node.names)
         elif isinstance(node, ast.ImportFrom):
@@ -134,10 +148,10 @@ def _imported_names_of(file: str, size: int, mtime_ns: int, module: str, is_pack
     return frozenset(names)
 
 
-def source_closure(roots, *, within=(), exclude=()) -> dict:
+def source_closure(roots, *, within=(), exclude=(), top_level: bool = False) -> dict:
     """{module name: file} of the modules ``roots`` (names) import, transitively, whose files lie
     in this package's folder or one of the folders ``within``; modules named in ``exclude`` are
-    neither included nor followed."""
+    neither included nor followed; ``top_level``: only the imports run at import time."""
     dirs = [_PACKAGE_DIR] + [Path(d).resolve() for d in within]
     out: dict[str, Path] = {}
     todo = list(roots)
@@ -156,7 +170,7 @@ def source_closure(roots, *, within=(), exclude=()) -> dict:
         if path is None or path.suffix != ".py" or not any(d == path.parent or d in path.parents for d in dirs):
             continue
         out[name] = path
-        todo.extend(sorted(set(_imported_names(path, name, is_package)) - seen))
+        todo.extend(sorted(set(_imported_names(path, name, is_package, top_level)) - seen))
     return out
 
 
@@ -254,3 +268,23 @@ def method_fingerprint(name: str) -> Fingerprint:
     blob = f"{method_digest}\n{common_digest}\n" + "\n".join(f"{k}={v}" for k, v in sorted(libs.items()))
     return Fingerprint(name, hashlib.sha256(blob.encode()).hexdigest()[:16], method_digest[:16], common_digest[:16], libs,
                        {**common, **files})
+
+
+def kernel_digest(py_file) -> str | None:
+    """The digest of a package module's compiled-kernel closure: its file and every package module
+    it imports at import time, transitively (a compiled function reads only module-level names, and
+    numba inlines callees from other files into its cached machine code); None for a file outside
+    the package. `aliasing.jit.PackageCacheLocator` keys numba's on-disk cache by it."""
+    path = Path(py_file).resolve()
+    try:
+        rel = path.relative_to(_PACKAGE_DIR)
+    except ValueError:
+        return None
+    return _kernel_digest(path, rel, path.stat().st_mtime_ns)
+
+
+@lru_cache(maxsize=256)
+def _kernel_digest(path: Path, rel: Path, mtime_ns: int) -> str:
+    parts = ("aliasing",) + rel.with_suffix("").parts
+    module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+    return _digest_files(source_closure([module], top_level=True) or {module: path})[0]

@@ -10,7 +10,81 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
-__all__ = ["CHUNK", "KERNEL", "PREFETCH_AHEAD", "n_chunks", "prefetch", "float_bits", "bits_float", "CompileLog", "compile_log"]
+__all__ = ["CHUNK", "KERNEL", "PREFETCH_AHEAD", "n_chunks", "prefetch", "float_bits", "bits_float", "CompileLog", "compile_log",
+           "PackageCacheLocator", "install_cache_locator"]
+
+class PackageCacheLocator:
+    """Where numba caches the package's compiled kernels, keyed by content, not by time stamps.
+
+    numba's own locators key a cache by the source file's path and modification time, and check
+    only the file that defines a kernel: a kernel that inlined a function from another module
+    keeps its old machine code after that module is edited, and a second checkout (a fresh clone
+    in CI) compiles everything again. This locator names the cache folder by the module's place in
+    the package and the digest of its kernel closure (`aliasing.fingerprint.kernel_digest`), and
+    uses that digest as the freshness stamp: an edit anywhere in the closure compiles anew, an
+    identical checkout anywhere reuses the cache. The folder is under ``NUMBA_CACHE_DIR`` when set,
+    else the module's ``__pycache__``; a file outside the package is left to numba's locators.
+    """
+
+    def __init__(self, py_func, py_file, digest: str, folder: str):
+        self._lineno = py_func.__code__.co_firstlineno
+        self._digest = digest
+        self._path = folder
+
+    def ensure_cache_path(self):
+        import os
+        import tempfile
+
+        os.makedirs(self._path, exist_ok=True)
+        tempfile.TemporaryFile(dir=self._path).close()
+
+    def get_cache_path(self):
+        return self._path
+
+    def get_source_stamp(self):
+        return self._digest
+
+    def get_disambiguator(self):
+        return str(self._lineno)
+
+    @classmethod
+    def from_function(cls, py_func, py_file):
+        import os
+        from pathlib import Path
+
+        from numba.core import config
+
+        from aliasing.fingerprint import _PACKAGE_DIR, kernel_digest
+
+        digest = kernel_digest(py_file)
+        if digest is None:
+            return None
+        rel = Path(py_file).resolve().relative_to(_PACKAGE_DIR).with_suffix("")
+        name = "aliasing-" + "-".join(rel.parts) + "-" + digest[:16]
+        base = config.CACHE_DIR or os.path.join(os.path.dirname(os.path.abspath(py_file)), "__pycache__")
+        self = cls(py_func, py_file, digest, os.path.join(base, name))
+        try:
+            self.ensure_cache_path()
+        except OSError:  # not writable: numba's own locators choose (a user-wide folder)
+            return None
+        return self
+
+
+def install_cache_locator() -> None:
+    """Make `PackageCacheLocator` numba's first choice for the package's kernels (before any is
+    defined; `aliasing/__init__.py` calls it). numba keeps its locators in a class attribute; if
+    a numba version moves it, its own locators stay in use."""
+    try:
+        from numba.core.caching import CacheImpl, _CacheLocator
+    except ImportError:  # pragma: no cover - another numba layout: its own locators
+        return
+    _CacheLocator.register(PackageCacheLocator)
+    if PackageCacheLocator not in CacheImpl._locator_classes:
+        CacheImpl._locator_classes.insert(0, PackageCacheLocator)
+
+
+install_cache_locator()  # before this module's own kernels
+
 
 #: Pixels per task of the parallel drivers. Each heavy kernel is a serial loop over a range of
 #: pixels (``_*_rows``, its helpers inlined there) and a parallel driver over ranges of CHUNK:
