@@ -39,6 +39,10 @@ LIBRARIES = ("numpy", "numba", "llvmlite", "OpenImageIO", "scikit-image", "flip-
 #: rasterization, rendering), the ground truth and the metrics.
 COMMON_ROOTS = ("aliasing.study.cells", "aliasing.reference", "aliasing.metrics", "aliasing.render")
 
+#: The modules that make keys and load plug-ins: they compute no number, so no closure follows them
+#: (the kernel cache's locator imports this module, and a plug-in's loader reaches the registry).
+KEY_MODULES = ("aliasing.fingerprint", "aliasing.plugins")
+
 _PACKAGE_DIR = Path(__file__).resolve().parent
 
 
@@ -155,7 +159,7 @@ def source_closure(roots, *, within=(), exclude=(), top_level: bool = False) -> 
     dirs = [_PACKAGE_DIR] + [Path(d).resolve() for d in within]
     out: dict[str, Path] = {}
     todo = list(roots)
-    seen = set(exclude)
+    seen = set(exclude) | set(KEY_MODULES)
     while todo:
         name = todo.pop()
         if name in seen:

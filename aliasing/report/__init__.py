@@ -124,6 +124,7 @@ def write_report(results_dir, out_html) -> Path:
         raise ReportError(f"-o/--output must be an .html file, got {str(out)!r}")
     df = load_results(results_dir)
     study = _read_study(results_dir)
+    _load_study_plugins(study)
     _check_table(df, results_dir)
     check_output(out, "-o/--output")
     figdir = out.parent / f"{out.stem}_figures"
@@ -135,6 +136,22 @@ def write_report(results_dir, out_html) -> Path:
         html = _build(df, study, figdir.name, tmpdir, F, t0, jinja2, pareto_table)
         Path(html_tmp).write_text(html, encoding="utf-8")
     return out
+
+
+def _load_study_plugins(study: dict) -> None:
+    """Load the plug-ins the study ran with (study.json) where they are still here, so that the
+    report's showcase and views render their filters too; one that is gone is said so where it
+    would have been shown (`aliasing.report.showcase`)."""
+    from aliasing.errors import AliasingError
+    from aliasing.plugins import load_plugin
+
+    for p in study.get("plugins") or []:
+        if not isinstance(p, dict) or p.get("kind") not in ("file", "module"):
+            continue
+        try:
+            load_plugin(p.get("file") if p["kind"] == "file" else p.get("spec"), where="the study's plugins")
+        except (AliasingError, TypeError):
+            continue
 
 
 def _read_study(results_dir: Path) -> dict:
@@ -207,6 +224,15 @@ def _fmt_cell(k, v) -> str:
     if v is None or not np.isfinite(v):
         return "—"
     return f"{v * 1000:.2f} ms" if k == "time_shade_s" else f"{v:.4g}"
+
+
+def _code_table(study: dict) -> list:
+    """The study's code fingerprints (`aliasing.fingerprint`, recorded in study.json), one row per method."""
+    rows = []
+    for name, fp in sorted((study.get("fingerprints") or {}).items()):
+        if isinstance(fp, dict):
+            rows.append({"method": name, "digest": fp.get("digest", ""), "own": fp.get("method", ""), "files": len(fp.get("files", {}))})
+    return rows
 
 
 def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
@@ -305,8 +331,12 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
     for n in sorted({methods[x] for x in names}, key=F.method_rank):
         if n not in filter_names():  # a peer or frames made elsewhere: no module of ours to quote
             continue
-        mod = importlib.import_module(get_descriptor(n).module)
-        filter_notes.append({"name": n, **_doc_parts(mod)})
+        d = get_descriptor(n)
+        parts = _doc_parts(importlib.import_module(d.module))
+        # the descriptor's one line and citation where the module's docstring does not say
+        parts["summary"] = parts["summary"] or d.summary
+        parts["references"] = parts["references"] or ([d.citation] if d.citation else [])
+        filter_notes.append({"name": n, **parts})
     ref_mod = importlib.import_module("aliasing.reference")
     env = {k[4:]: v for k, v in df.iloc[0].items() if k.startswith("env_")} if len(df) else {}
     import matplotlib
@@ -329,7 +359,8 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
         title=f"aliasing report: {study['name']}", study=study, n_cells=len(df), figs=figs, summary=summary, findings=findings(cand, groups),
         table=table, table_cols=table_cols, partial=partial, n_scenarios=n_scen, on_front=on_front.to_dict(), regimes=regimes,
         rules=rules, show=show_info, edge_cols=[c.replace("_", " ") for c in edge_cols], edge_table=edge_table, metrics_doc=inspect.getdoc(metrics_mod),
-        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), metric_table=[
+        filter_notes=filter_notes, reference_doc=inspect.getdoc(ref_mod), code=_code_table(study), plugins=study.get("plugins", []),
+        metric_table=[
             {"name": m.name, "direction": {"lower": "lower", "higher": "higher", "zero": "closer to 0"}[m.direction], "pixels": m.pixels,
              "definition": m.definition} for m in metrics_mod.METRICS.values() if m.name in df.columns], env=env, scenario=scenario, views=views,
         generated=time.strftime("%Y-%m-%d %H:%M UTC", time.gmtime()), build_s=f"{time.perf_counter() - t0:.1f}")

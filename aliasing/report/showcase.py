@@ -135,7 +135,17 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
                         source="<report showcase>")
     known = set(method_names())
     names = [m for m in methods if m in known and m != "reference"]
-    skipped = {m: "not a method this toolkit renders (its frames were made elsewhere)" for m in methods if m not in known}
+    plugged = {f: p for p in study.get("plugins") or [] if isinstance(p, dict) for f in p.get("filters", [])}
+
+    def why(m):
+        p = plugged.get(m)
+        if p is None:
+            return "not a method this toolkit renders (its frames were made elsewhere)"
+        where = p.get("file") or p.get("module") or p.get("spec")
+        return (f"a plug-in filter that is not installed here (the study loaded it from {where}; make it available, or name it "
+                f"with --plugin, and write the report again)")
+
+    skipped = {m: why(m) for m in methods if m not in known}
     # one rasterization with what every method shown needs (the Jacobian for the footprint filters)
     plan = Plan.union([make_plan(scene, filter_name=n, diagnostics=True) for n in names + ["reference"]])
     first = render(scene, filter_name="reference", plan=plan)
