@@ -125,11 +125,19 @@ def _module_level(tree):
 
 @lru_cache(maxsize=4096)
 def _imported_names_of(file: str, size: int, mtime_ns: int, module: str, is_package: bool, top_level: bool) -> frozenset:
-    path = Path(file)
     try:
-        tree = ast.parse(path.read_bytes(), filename=str(path))
-    except (SyntaxError, ValueError, OSError):
-        return set()
+        source = Path(file).read_bytes()
+    except OSError:
+        return frozenset()
+    return names_imported_by(source, module, is_package, top_level)
+
+
+def names_imported_by(source, module: str, is_package: bool = False, top_level: bool = False) -> frozenset:
+    """`_imported_names` of a module's source text (bytes or str)."""
+    try:
+        tree = ast.parse(source)
+    except (SyntaxError, ValueError):
+        return frozenset()
     package = module if is_package else module.rpartition(".")[0]
     names = set()
     for node in (_module_level(tree) if top_level else ast.walk(tree)):
@@ -251,8 +259,15 @@ def _method_files(name: str) -> tuple[str, dict]:
         extra = ";".join(f"{k}={v}" for k, v in sorted(versions.items()))
         return hashlib.sha256(f"{digest} {extra}".encode()).hexdigest(), {**files, **{f"<{k}>": v for k, v in versions.items()}}
     from aliasing.filters import get_descriptor
+    from aliasing.plugins import loaded_plugins
 
     d = get_descriptor(m.name)
+    for p in loaded_plugins():  # a plug-in file: the text it was run from, and what that imports
+        if p.module == d.module and p.kind == "file":
+            p.check_current()  # edited since: this process would not run the file as it is
+            digest, files = _digest_files(source_closure(sorted(names_imported_by(p.text, p.module)), within=[p.root]))
+            own = {f"<plug-in file {p.file}>": p.sha256}
+            return hashlib.sha256(f"{p.sha256} {digest}".encode()).hexdigest(), {**files, **own}
     path, _ = _origin(d.module) if d.module not in ("", "__main__", "__mp_main__") else (None, False)
     if path is None:  # defined in a script or a notebook: the source of its functions, and its declared fields
         parts = [_code_digest(getattr(d, k)) for k in ("sample", "shade", "view") if getattr(d, k) is not None]

@@ -23,7 +23,7 @@ import importlib
 import importlib.util
 import re
 import sys
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from pathlib import Path
 
@@ -48,12 +48,25 @@ class Plugin:
     version: str = ""
     filters: tuple = ()
     root: str = ""
+    #: the text of a plug-in file as it was run (what workers run, and what its SHA-256 is of)
+    text: str = field(default="", repr=False)
 
     def record(self) -> dict:
         """What a study.json and the report's environment section list."""
         d = asdict(self)
+        d.pop("text")
         d["filters"] = list(self.filters)
         return d
+
+    def check_current(self) -> None:
+        """Refuse a plug-in file edited since it was loaded: this process runs the old text, so
+        numbers made now would not come from the file as it is (load it again to use the edit)."""
+        if self.kind == "file" and Path(self.file).is_file():
+            from aliasing.fingerprint import file_sha256
+
+            if file_sha256(self.file) != self.sha256:
+                raise PluginError(f"plug-in file {self.file!r} changed since it was loaded; load it again "
+                                  f"(aliasing.plugins.load_plugin, or run the command again) to use the edit")
 
 
 _LOADED: dict[str, Plugin] = {}
@@ -135,7 +148,8 @@ def load_plugin(spec: str, *, base=None, where: str = "--plugin") -> Plugin:
             _exec_file(name, path, text)
         except Exception as e:
             raise PluginError(f"{where}: plug-in file {str(path)!r} failed to import: {_one_line(e)}") from None
-        plugin = Plugin(spec, "file", name, str(path), sha, filters=tuple(sorted(_registered() - before)), root=str(path.parent))
+        plugin = Plugin(spec, "file", name, str(path), sha, filters=tuple(sorted(_registered() - before)), root=str(path.parent),
+                        text=text)
         _LOADED[str(path)] = plugin
         return plugin
     if spec in _LOADED:
@@ -232,7 +246,7 @@ def worker_payload() -> bytes:
     files, modules, by_value = [], [], []
     for p in _LOADED.values():
         if p.kind == "file":
-            files.append((p.module, p.file, Path(p.file).read_text(encoding="utf-8")))
+            files.append((p.module, p.file, p.text))
         else:
             modules.append(p.spec)
     for name, d in _script_filters().items():
@@ -264,7 +278,7 @@ def install_payload(payload: bytes) -> None:
         if module_name not in sys.modules:
             _exec_file(module_name, Path(file), text)
             sha = hashlib.sha256(text.encode()).hexdigest()
-            _LOADED[file] = Plugin(file, "file", module_name, file, sha, root=str(Path(file).parent))
+            _LOADED[file] = Plugin(file, "file", module_name, file, sha, root=str(Path(file).parent), text=text)
     for module in data["modules"]:
         importlib.import_module(module)
     have = descriptors()
