@@ -18,15 +18,16 @@ A method is named by one string, the name studies, scene files, ``--filter``, re
 
 from __future__ import annotations
 
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
 from aliasing.errors import FilterError, suggest
-from aliasing.filters import FilterOptions, filter_names, get_descriptor
+from aliasing.filters import FilterOptions, descriptors, filter_names, get_descriptor
+from aliasing.filters.options import SHARED_NAMES
 from aliasing.peers import FAMILIES
 from aliasing.peers.base import MethodInfo, PeerFamily
 
 __all__ = ["Method", "parse_method", "check_method", "method_names", "describe", "require_method", "is_peer", "peer_names",
-           "check_options", "register_family", "families", "unknown_message"]
+           "check_options", "parse_options", "honoured_options", "register_family", "families", "unknown_message"]
 
 REFERENCE = "reference"
 _FAMILIES: dict[str, PeerFamily] = dict(FAMILIES)
@@ -77,10 +78,12 @@ def parse_method(name) -> Method:
     """The `Method` named ``name``; an unknown name is a FilterError listing the valid ones."""
     if isinstance(name, str) and ":" in name:
         prefix, mode = name.split(":", 1)
-        fam = _FAMILIES.get(prefix)
+        fams = families()
+        fam = fams.get(prefix)
         if fam is None:
-            raise FilterError(f"unknown peer family {prefix!r} in method {name!r}{suggest(prefix, _FAMILIES)}; "
-                              f"valid prefixes: {', '.join(p + ':' for p in _FAMILIES)}")
+            listed = ", ".join(f"{p}: (e.g. {p}:{f.modes[0]})" if f.modes else f"{p}:" for p, f in fams.items()) \
+                or "none (no peer family is registered)"
+            raise FilterError(f"unknown peer family {prefix!r} in method {name!r}{suggest(prefix, fams)}; valid prefixes: {listed}")
         parsed = fam.parse(mode)
         return Method(f"{prefix}:{parsed}", "peer", fam, parsed)
     if name == REFERENCE:
@@ -119,18 +122,52 @@ def require_method(name) -> None:
         require(m.family.component)
 
 
-def check_options(name, options: FilterOptions, where: str = "options") -> None:
-    """Refuse options a peer would silently ignore: every `FilterOptions` field its family does
-    not honour must keep its default."""
+def honoured_options(name) -> tuple:
+    """The shared options (`aliasing.filters.options.SHARED_NAMES`) method ``name`` reads: a
+    filter's descriptor ``honours``, a peer family's ``options``; the reference: none."""
     m = parse_method(name)
-    if m.kind != "peer":
+    if m.kind == "filter":
+        return get_descriptor(m.name).honours
+    if m.kind == "peer":
+        return tuple(n for n in SHARED_NAMES if n in m.family.options)
+    return ()
+
+
+def check_options(name, options: FilterOptions, where: str = "options") -> None:
+    """Refuse options a filter or peer would silently ignore: every shared option it does not
+    honour (`honoured_options`) must keep its default, and it must declare every own option
+    set (a peer declares none). The reference takes any (it is drawn for every scene)."""
+    m = parse_method(name)
+    if m.kind == "reference":
         return
+    honoured = honoured_options(m.name)
     default = FilterOptions()
-    bad = [f.name for f in fields(FilterOptions) if f.name not in m.family.options and getattr(options, f.name) != getattr(default, f.name)]
+    bad = [n for n in SHARED_NAMES if n not in honoured and getattr(options, n) != getattr(default, n)]
     if bad:
-        honoured = ", ".join(m.family.options) or "none"
-        raise FilterError(f"{where}: {m.name} cannot honour the option(s) {', '.join(bad)} (the {m.family.prefix}: family honours: "
-                          f"{honoured}); remove them, or spell the mode in the name ({m.family.grammar})")
+        if m.kind == "peer":
+            who, fix = f"the {m.family.prefix}: family", f"or spell the mode in the name ({m.family.grammar})"
+        else:
+            who = m.name
+            able = [f for f, d in descriptors().items() if all(n in d.honours for n in bad)]
+            fix = f"or use a filter that does ({', '.join(able)})" if able else "no filter honours them all"
+        raise FilterError(f"{where}: {m.name} cannot honour the option(s) {', '.join(bad)} ({who} honours: "
+                          f"{', '.join(honoured) or 'none'}); remove them, {fix}")
+    if m.kind == "filter":
+        options.for_filter(get_descriptor(m.name), where)
+    elif options.params:
+        raise FilterError(f"{where}: {m.name} has no option {', '.join(repr(k) for k, _ in options.params)} (a peer takes only "
+                          f"the shared ones it honours: {', '.join(honoured) or 'none'}); remove it")
+
+
+def parse_options(name, values, where: str = "options") -> FilterOptions:
+    """The `FilterOptions` of a scene's or study's options table for method ``name``: its
+    filter's own options declared and checked with the shared ones (`FilterOptions.from_mapping`,
+    ``where.NAME`` in messages), then `check_options`."""
+    m = parse_method(name)
+    desc = get_descriptor(m.name) if m.kind == "filter" else None
+    options = FilterOptions.from_mapping(values, where=where, descriptor=desc)
+    check_options(m.name, options, where)
+    return options
 
 
 def describe(name):

@@ -146,7 +146,7 @@ def footprint(scene, col: int, row: int, frags=None, options=None, maps=None) ->
     uv = frags.uv[row, col][None].astype(np.float64)
     shapes = {}
     for desc in view_filters():
-        shape = desc.view(tex, uv, j, options)
+        shape = desc.view(tex, uv, j, options.for_filter(desc, strict=False))  # its own options' defaults where unset
         if not isinstance(shape, FootprintShape):
             raise ViewError(f"filter {desc.name!r}: view() must return an aliasing.footprint.FootprintShape, got {type(shape).__name__}")
         shapes[desc.name] = shape

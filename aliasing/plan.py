@@ -28,7 +28,7 @@ import numpy as np
 from aliasing.errors import AliasingError
 from aliasing.methods import describe
 
-__all__ = ["Effect", "Plan", "PlanError", "make_plan", "EFFECTS", "REFERENCE_COST"]
+__all__ = ["Effect", "Plan", "PlanError", "make_plan", "method_options", "EFFECTS", "REFERENCE_COST"]
 
 #: Rough cost per covered pixel of the reference, in bilinear lookups (filters carry their own).
 REFERENCE_COST = 10.0
@@ -172,3 +172,36 @@ def make_plan(scene, *, filter_name: str | None = None, diagnostics: bool = Fals
     cost = REFERENCE_COST if desc is None else desc.cost
     eff.append(Effect("shading", True, f"{name}", f"~{cost * px / 1e6:.2f} M bilinear-lookup equivalents"))
     return Plan(**{e.name: e.on for e in eff if e.name in EFFECTS}, notes=tuple((e.name, e.reason, e.cost) for e in eff))
+
+
+def method_options(name: str) -> str:
+    """What ``aliasing plan --filter NAME`` lists of a method: its descriptor (summary, citation,
+    what it reads, storage, cost, diagnostics) and every option it takes, shared (those it
+    honours) and its own, with type, allowed values, default and doc; then the shared options it
+    refuses (set away from their defaults in a study or scene file)."""
+    from aliasing.filters.options import SHARED_OPTIONS
+    from aliasing.methods import honoured_options, parse_method
+
+    m = parse_method(name)
+    if m.kind == "reference":
+        return "reference: the exact area average of the texture over each pixel; it takes no options (any set are ignored)"
+    d = describe(m.name)
+    lines = [f"{m.name}: {d.summary}" if d.summary else m.name]
+    if d.citation:
+        lines.append(f"  from: {d.citation}")
+    lines.append(f"  reads: {', '.join(sorted(d.reads)) or 'the texture only'}; storage {d.storage} x texture; "
+                 f"~{d.cost:g} bilinear lookups / px; diagnostics: {', '.join(d.diagnostics) or 'none'}")
+    honoured = honoured_options(m.name)
+    rows = [("shared", o) for o in SHARED_OPTIONS if o.name in honoured] + [("own", o) for o in getattr(d, "options", ())]
+    if rows:
+        table = [("option", "kind", "type", "allowed", "default", "doc")]
+        table += [(x["name"], kind, x["type"], x["allowed"], x["default"], x["doc"]) for kind, x in ((k, o.describe()) for k, o in rows)]
+        w = [max(len(r[i]) for r in table) for i in range(5)]
+        lines.append("")
+        lines += ["  ".join(f"{c:{w[i]}s}" for i, c in enumerate(r[:5])) + "  " + r[5] for r in table]
+    else:
+        lines.append("  options: none")
+    ignored = [o.name for o in SHARED_OPTIONS if o.name not in honoured]
+    if ignored:
+        lines.append(f"\nnot honoured (refused when set away from the default): {', '.join(ignored)}")
+    return "\n".join(lines)

@@ -4,13 +4,14 @@ the scene to a peer (`aliasing.methods`); every method's frame is made here."""
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 
 import numpy as np
 
-from aliasing.filters import PLAIN_FILTER, get_descriptor
+from aliasing.filters import PLAIN_FILTER, FilterOptions, get_descriptor
 from aliasing.footprint import global_triangles
 from aliasing.frame import Frame
-from aliasing.methods import check_method, check_options, method_names, parse_method, require_method
+from aliasing.methods import check_method, check_options, method_names, parse_method, parse_options, require_method
 from aliasing.raster import Fragments, FrameBuffers, rasterize
 from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import allocator, fill_and_index, fill_uncovered, gather_rows, scatter_rows
@@ -32,6 +33,7 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     (`aliasing.raster.FrameBuffers`; the next frame made with it overwrites it).
     """
     desc = get_descriptor(filter_name)
+    options = (options or FilterOptions()).for_filter(desc)  # its own options' defaults where unset
     h, w = fragments.shape
     get = allocator(buffers)
     image = get("image", (h, w, 3))
@@ -50,7 +52,9 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         # the filter's fused pass where it has one and it applies; else gather -> sample -> scatter
         if desc.shade is not None and desc.shade(tex, fragments, idx, image, options, diagnostics):
             continue
-        if options.derivatives == "quad":
+        if not desc.footprint:  # it declares it reads no footprint: the renderer computes none for it
+            jac = None
+        elif options.derivatives == "quad":
             if meshes is None or camera is None:
                 raise ValueError("derivatives='quad' needs the meshes and camera: pass meshes= and camera= to shade()")
             maps = projective_maps(meshes, camera)
@@ -77,8 +81,6 @@ def own_bilinear(scene, fragments: Fragments, *, flip_u: bool = False, flip_v: b
             if flip:
                 uv[..., k][fragments.mask] = 1.0 - uv[..., k][fragments.mask]
         frags = dataclasses.replace(fragments, uv=uv, jacobian_terms=None)  # (bilinear reads no Jacobian; the terms belong to the unflipped uv)
-    from aliasing.filters import FilterOptions
-
     return shade(frags, [scene.textures[o.texture] for o in scene.objects], PLAIN_FILTER, FilterOptions(), scene.render.background)
 
 
@@ -97,7 +99,9 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
            buffers: FrameBuffers | None = None) -> Frame:
     """Render a `Scene` with its render settings (``filter_name``/``interpolation``/``options``
     override them): the one way a frame is made (the CLI, studies, the report, the views and the
-    distortion statistics all call it).
+    distortion statistics all call it). ``options``: a `FilterOptions`, or a mapping read as a
+    scene's ``render.options`` table (`aliasing.methods.parse_options`: the filter's own options
+    and the shared ones it honours); a filter's own options take their declared defaults where unset.
 
     ``filter_name="reference"`` renders the ground truth (`aliasing.reference`): exact, with
     ``reference_samples`` sub-scanlines per cell boundary (default `DEFAULT_SAMPLES`) where a pixel
@@ -129,10 +133,20 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     settings = scene.render
     method = parse_method(filter_name or settings.filter)  # unknown names fail before any work
     name = method.name
-    options = settings.options if options is None else options
+    where = "render.options" if options is None else "options"
+    if options is None:
+        options = settings.options
+    elif isinstance(options, Mapping):  # a table as in a scene file, checked for this method
+        options = parse_options(name, options, where)
     if method.kind == "peer":  # a missing peer or an option it would ignore fails before any work too
         require_method(name)
-        check_options(name, options, "render.options")
+        check_options(name, options, where)
+    elif method.kind == "filter":
+        # another filter's own option fails here, naming this one's; except where the scene's
+        # options, made for the scene's filter, meet another (``--filter``): like the shared ones
+        # that filter does not read, they are left out
+        overridden = where == "render.options" and name != settings.filter
+        options = options.for_filter(get_descriptor(name), where, strict=not overridden)
     meshes = [o.mesh for o in scene.objects]
     textures = [scene.textures[o.texture] for o in scene.objects]
     counters = {}

@@ -12,10 +12,10 @@ from __future__ import annotations
 
 from aliasing.filters import aniso, bilinear, ewa, mip_nearest, point, rip, sat, supersample, trilinear
 from aliasing.filters.descriptor import FilterDescriptor
-from aliasing.filters.options import FilterOptions
+from aliasing.filters.options import FilterOptions, Option
 from aliasing.filters.registry import descriptors, filter_names, get_descriptor, register_filter, unregister_filter
 
-__all__ = ["FilterDescriptor", "FilterOptions", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
+__all__ = ["FilterDescriptor", "FilterOptions", "Option", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
            "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER", "PLAIN_FILTER"]
 
 for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat, supersample):

@@ -150,4 +150,5 @@ DESCRIPTOR = FilterDescriptor(
     "aniso", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=8.0, diagnostics=("lod", "anisotropy", "probes", "texels"),
     shade=shade_pixels, compile_cost=7.5, citation="EXT_texture_filter_anisotropic; Vulkan 1.3, section 16.5.6",
     summary="GPU-style: N = min(ceil(Pmax/Pmin), max_aniso) trilinear probes along the major axis",
-    maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")), view=view)
+    maps=(("anisotropy", "anisotropy P_max/P_min (log2)", "cividis"), ("probes", "aniso probes N", "cividis")), view=view,
+    honours=("lod_bias", "min_lod", "max_lod", "max_aniso", "lod_rule", "derivatives", "linear_light"))

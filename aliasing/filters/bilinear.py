@@ -52,4 +52,4 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
 DESCRIPTOR = FilterDescriptor(
     "bilinear", sample, reads=frozenset(), storage="1", cost=1.0, texels=4.0, shade=shade_pixels, compile_group="footprint-free",
     compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (LINEAR); the notes' bilinear formula",
-    summary="GL LINEAR: the notes' bilinear formula")
+    summary="GL LINEAR: the notes' bilinear formula", honours=())

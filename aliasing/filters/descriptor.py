@@ -15,8 +15,12 @@ runs instead. Both must give the same colours (the tests check the built-in ones
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Callable
+
+from aliasing.errors import FilterError, suggest
+from aliasing.filters.options import SHARED_NAMES, FilterOptions, Option
 
 __all__ = ["FilterDescriptor", "READS"]
 
@@ -60,6 +64,18 @@ class FilterDescriptor:
         ``view(texture, uv (1, 2), jacobian (1, 2, 2), options) -> aliasing.footprint.FootprintShape``:
         what the filter makes of one pixel's footprint, from its own code, for the 3D views' texture
         panels (one panel per filter that has it, in registration order).
+    honours : tuple of str or None
+        The shared options (`aliasing.filters.options.SHARED_OPTIONS`) the filter reads;
+        a study or scene file setting any other away from its default is refused. None (the
+        default, for filters written before it existed): all of them.
+    options : tuple of Option
+        The filter's own options (`aliasing.filters.options.Option`), e.g. a kernel width
+        ``Option("sigma", float, 1.0, low=0.1, high=4)``: set in ``options = { sigma = 0.5 }``
+        of a study's ``[[filters]]`` or a scene's ``[render]``, checked there, read by ``sample``
+        as ``options.sigma``.
+
+    Made, a descriptor is checked: field types, ``reads`` against ``storage`` (MIP storage "4/3"
+    needs "mip", RIP "4" needs "rip", "1" reads no pyramid or table), the options' names.
     """
 
     name: str
@@ -76,11 +92,11 @@ class FilterDescriptor:
     compile_cost: float = 5.0
     summary: str = ""
     view: Callable | None = None
+    honours: tuple | None = None
+    options: tuple = ()
     module: str = field(default="", compare=False)
 
     def __post_init__(self):
-        from aliasing.errors import FilterError
-
         if not isinstance(self.name, str) or not self.name.isidentifier() or self.name == "reference":
             raise FilterError(f"a filter's name must be an identifier other than 'reference', got {self.name!r}")
         if not callable(self.sample):
@@ -92,16 +108,92 @@ class FilterDescriptor:
         if not reads <= READS:
             raise FilterError(f"filter {self.name!r}: reads must be a subset of {sorted(READS)}, got {sorted(reads)}")
         object.__setattr__(self, "reads", reads)
+        self._check_fields()
+        self._check_storage()
+        self._check_options()
         object.__setattr__(self, "compile_group", self.compile_group or self.name)
         object.__setattr__(self, "module", self.module or getattr(self.sample, "__module__", ""))
+
+    def _check_fields(self):
+        def fail(key, want):
+            raise FilterError(f"filter {self.name!r}: {key} must be {want}, got {getattr(self, key)!r}")
+
+        def number(v, allow_none=False):
+            if v is None:
+                return allow_none
+            return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v) and v >= 0
+
+        for key in ("storage", "citation", "summary", "compile_group"):
+            if not isinstance(getattr(self, key), str):
+                fail(key, "a string")
+        if not self.storage.strip():
+            fail("storage", 'the closed form of its storage against the texture ("1", "4/3", "4", ...)')
+        for key, none in (("cost", False), ("compile_cost", False), ("texels", True)):
+            if not number(getattr(self, key), none):
+                fail(key, "a finite number >= 0" + (" or None" if none else ""))
+        if isinstance(self.diagnostics, str) or not isinstance(self.diagnostics, (tuple, list)) \
+                or not all(isinstance(d, str) and d for d in self.diagnostics):
+            fail("diagnostics", "a tuple of the diagnostic keys sample fills (strings)")
+        object.__setattr__(self, "diagnostics", tuple(self.diagnostics))
+        maps = self.maps
+        if isinstance(maps, str) or not isinstance(maps, (tuple, list)) or not all(
+                isinstance(m, (tuple, list)) and len(m) == 3 and all(isinstance(x, str) for x in m) for m in maps):
+            fail("maps", "a tuple of (diagnostic key, title, colour map) string triples")
+        object.__setattr__(self, "maps", tuple(tuple(m) for m in maps))
+        for key, _, _ in self.maps:
+            if key not in self.diagnostics:
+                raise FilterError(f"filter {self.name!r}: maps draws {key!r}, which is not one of its diagnostics "
+                                  f"({', '.join(self.diagnostics) or 'none'}); add it to diagnostics or drop the map")
+
+    def _check_storage(self):
+        # the report's storage column is this closed form; the measured bytes come from what it reads
+        tables = sorted(self.reads & {"mip", "rip", "sat"})
+        need = {"4/3": ["mip"], "4": ["rip"], "1": []}.get(self.storage.strip())
+        if need is None:
+            return
+        ok = tables == need or (need == ["rip"] and tables == ["mip", "rip"])
+        if not ok:
+            what = {"4/3": "MIP storage \"4/3\" needs reads to hold \"mip\" (and no rip or sat)",
+                    "4": "RIP storage \"4\" needs reads to hold \"rip\" (and no sat)",
+                    "1": "storage \"1\" (the texture alone) reads no mip, rip or sat"}[self.storage.strip()]
+            raise FilterError(f"filter {self.name!r}: {what}, but reads is {sorted(self.reads)}; "
+                              f"make storage and reads agree")
+
+    def _check_options(self):
+        if self.honours is None:
+            object.__setattr__(self, "honours", SHARED_NAMES)
+        if isinstance(self.honours, str) or not isinstance(self.honours, (tuple, list, frozenset, set)):
+            raise FilterError(f"filter {self.name!r}: honours must be a tuple of shared option names ({', '.join(SHARED_NAMES)}), "
+                              f"got {self.honours!r}")
+        for n in self.honours:
+            if n not in SHARED_NAMES:
+                raise FilterError(f"filter {self.name!r}: honours names {n!r}, which is no shared option{suggest(n, SHARED_NAMES)}; "
+                                  f"valid: {', '.join(SHARED_NAMES)} (declare a filter's own option in options)")
+        object.__setattr__(self, "honours", tuple(n for n in SHARED_NAMES if n in set(self.honours)))
+        if isinstance(self.options, Option) or not isinstance(self.options, (tuple, list)):
+            raise FilterError(f"filter {self.name!r}: options must be a tuple of aliasing.filters.options.Option, got {self.options!r}")
+        seen = set()
+        for o in self.options:
+            if not isinstance(o, Option):
+                raise FilterError(f"filter {self.name!r}: options must hold aliasing.filters.options.Option values, got {o!r}")
+            if o.name in SHARED_NAMES:
+                raise FilterError(f"filter {self.name!r}: its option {o.name!r} is a shared option; name it "
+                                  f"in honours instead, or give it another name")
+            if o.name in seen:
+                raise FilterError(f"filter {self.name!r}: declares the option {o.name!r} twice")
+            seen.add(o.name)
+        object.__setattr__(self, "options", tuple(self.options))
 
     @property
     def footprint(self) -> bool:
         """Whether the filter reads the Jacobian (else the renderer computes none for it)."""
         return "footprint" in self.reads
 
-    def storage_bytes(self, texture, options) -> int:
-        """Bytes the filter keeps for ``texture``, measured from the arrays it reads."""
+    def storage_bytes(self, texture, options=None) -> int:
+        """Bytes the filter keeps for ``texture``, measured from the arrays it reads (``options``
+        None: the defaults)."""
+        if options is None:
+            options = FilterOptions()
         if "rip" in self.reads:
             return texture.rip(options.linear_light).nbytes()
         if "sat" in self.reads:

@@ -440,4 +440,5 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 DESCRIPTOR = FilterDescriptor(
     "ewa", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=20.0, diagnostics=("lod", "anisotropy", "texels"),
     shade=shade_pixels, compile_cost=11.0, citation="Heckbert 1989, section 3.5.8; pbrt-v4 MIPMap::EWA",
-    summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4", view=view)
+    summary="Heckbert's elliptical weighted average, Gaussian weight, as in pbrt-v4", view=view,
+    honours=("lod_bias", "min_lod", "max_lod", "max_aniso", "derivatives", "linear_light"))

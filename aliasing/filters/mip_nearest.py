@@ -36,4 +36,4 @@ def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> b
 DESCRIPTOR = FilterDescriptor(
     "mip_nearest", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=1.5, diagnostics=("lod", "texels"),
     shade=shade_pixels, compile_group="mip", compile_cost=12.0, citation="OpenGL 4.6 core, section 8.14.3, equation 8.15", summary="GL LINEAR_MIPMAP_NEAREST: nearest MIP level, bilinear in it",
-    maps=(()))
+    maps=(()), honours=("lod_bias", "min_lod", "max_lod", "lod_rule", "derivatives", "linear_light"))

@@ -42,4 +42,4 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
 
 DESCRIPTOR = FilterDescriptor(
     "point", sample, reads=frozenset(), storage="1", cost=0.3, texels=1.0, shade=shade_pixels, compile_group="footprint-free",
-    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (NEAREST)", summary="GL NEAREST: the texel containing (u, v)")
+    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (NEAREST)", summary="GL NEAREST: the texel containing (u, v)", honours=())

@@ -148,4 +148,5 @@ DESCRIPTOR = FilterDescriptor(
     "rip", sample, reads=frozenset({"footprint", "rip"}), storage="4", cost=4.0, diagnostics=("lod_u", "lod_v", "texels"),
     shade=shade_pixels, compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
     summary="RIP map: per-axis levels from the footprint's bounding box, four levels blended",
-    maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")), view=view)
+    maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")), view=view,
+    honours=("lod_bias", "min_lod", "max_lod", "derivatives", "linear_light"))

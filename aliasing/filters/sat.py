@@ -236,4 +236,5 @@ def shade_pixels(texture, fragments, idx, image, options, diagnostics=None) -> b
 
 DESCRIPTOR = FilterDescriptor(
     "sat", sample, reads=frozenset({"footprint", "sat"}), storage="~2 (float64 table)", cost=3.0, diagnostics=("texels",),
-    shade=shade_pixels, compile_cost=9.0, citation="Crow 1984", summary="Crow's summed-area table: exact box average over the footprint's bounding rectangle")
+    shade=shade_pixels, compile_cost=9.0, citation="Crow 1984", summary="Crow's summed-area table: exact box average over the footprint's bounding rectangle",
+    honours=("derivatives",))

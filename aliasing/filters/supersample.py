@@ -96,4 +96,5 @@ def sample(texture, uv, jacobian, *, options=None, diagnostics=None) -> np.ndarr
 DESCRIPTOR = FilterDescriptor(
     "supersample", sample, reads=frozenset({"footprint"}), storage="1", cost=16.0, diagnostics=("texels",), compile_cost=3.0,
     citation="Crow 1977; Mitchell 1987 (stratified sampling)",
-    summary="brute force: the mean of N x N stratified bilinear lookups over the pixel (N: option supersample)")
+    summary="brute force: the mean of N x N stratified bilinear lookups over the pixel (N: option supersample)",
+    honours=("derivatives", "supersample"))

@@ -62,4 +62,5 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 DESCRIPTOR = FilterDescriptor(
     "trilinear", sample, reads=frozenset({"footprint", "mip"}), storage="4/3", cost=2.0, diagnostics=("lod", "texels"),
     shade=shade_pixels, compile_group="mip", compile_cost=12.0, citation="Williams 1983; OpenGL 4.6 core, section 8.14.3", summary="GL LINEAR_MIPMAP_LINEAR: two levels blended",
-    maps=((("lod", "trilinear LOD λ", "viridis"),)), view=view)
+    maps=((("lod", "trilinear LOD λ", "viridis"),)), view=view,
+    honours=("lod_bias", "min_lod", "max_lod", "lod_rule", "derivatives", "linear_light"))
