@@ -63,14 +63,23 @@ def _render(args) -> int:
 
 
 def _plan(args) -> int:
-    from aliasing.plan import make_plan
+    from aliasing.plan import make_plan, method_options
     from aliasing.render import check_method
-    from aliasing.scene import load_scene
 
     if args.filter is not None:
         check_method(args.filter)
+    if args.scene is None:  # `aliasing plan --filter NAME`: the filter's options alone
+        if args.filter is None:
+            raise AliasingError("plan needs a scene file (the effect plan), or --filter NAME (that filter's options), or both")
+        print(method_options(args.filter))
+        return 0
+    from aliasing.scene import load_scene
+
     scene = load_scene(args.scene)
     print(make_plan(scene, filter_name=args.filter, diagnostics=args.diagnostics))
+    if args.options:
+        print()
+        print(method_options(args.filter or scene.render.filter))
     return 0
 
 
@@ -206,19 +215,36 @@ def _view(args) -> int:
 
 
 def _check(args) -> int:
-    from aliasing.study.analysis import check_regression, load_tolerances
+    from aliasing.study.check import check_baseline_target, compare, format_text, junit_xml, load_tolerances, results_csv, write_baseline
     from aliasing.study.runner import load_results
 
+    if args.junit:
+        check_output(args.junit, "--junit")
+    if args.update_baseline:
+        check_baseline_target(args.results, args.baseline)
     results = load_results(args.results)
-    baseline = load_results(args.baseline)
-    problems = check_regression(results, baseline, load_tolerances(args.results))
-    if problems:
-        print(f"aliasing check: {len(problems)} regression(s) against {args.baseline}:", file=sys.stderr)
-        for p in problems:
-            print(f"  {p}", file=sys.stderr)
-        return 1
-    print(f"aliasing check: all {len(baseline)} cells of the baseline {args.baseline} compared and held", file=sys.stderr)
-    return 0
+    fresh = args.update_baseline and not Path(args.baseline).exists()
+    baseline = None if fresh else load_results(args.baseline)
+    tolerances = load_tolerances(args.results)
+    cmp = None
+    if fresh:
+        print(f"aliasing check: no baseline at {args.baseline} yet: nothing to compare", file=sys.stderr)
+    else:
+        cmp = compare(results, baseline, tolerances)
+        print(format_text(cmp, results=str(args.results), baseline=str(args.baseline), strict=args.strict,
+                          accepting=args.update_baseline), file=sys.stderr)
+        if args.json:
+            print(cmp.to_json(args.strict))
+        if args.junit:
+            from aliasing.atomic import write_atomic
+
+            write_atomic(args.junit, junit_xml(cmp, args.strict))
+    if args.update_baseline:
+        dst = write_baseline(args.results, args.baseline, results)
+        print(f"aliasing check: baseline {dst} written from {results_csv(args.results)} ({len(results)} cells); "
+              f"commit it to pin these numbers", file=sys.stderr)
+        return 0
+    return cmp.exit_code(args.strict)
 
 
 def _export(args) -> int:
@@ -269,6 +295,15 @@ def _parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="aliasing", description="Render texture-mapped scenes and measure how texture filters alias and blur.")
     p.add_argument("--version", action="version", version=f"aliasing {__version__}")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    common = argparse.ArgumentParser(add_help=False)  # options every command takes
+    common.add_argument("--plugin", action="append", metavar="FILE_OR_MODULE",
+                        help="load a plug-in filter first: a .py file that calls register_filter, or a module name (repeatable)")
+    _add = sub.add_parser
+
+    def add_parser(*a, **kw):
+        return _add(*a, parents=[common], **kw)
+
+    sub.add_parser = add_parser
     r = sub.add_parser("render", help="render one scene (TOML) to an image", description="Render one scene file to PNG, EXR or TIFF.")
     r.add_argument("scene", help="scene file (TOML), e.g. studies/oblique_plane.toml")
     r.add_argument("-o", "--output", required=True, help="output image: .png (sRGB 8-bit), .exr (linear float), .tif (sRGB 16-bit)")
@@ -278,9 +313,12 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--interp", help="uv interpolation: perspective or affine (overrides render.interpolation)")
     r.add_argument("--plan", action="store_true", help="print the effect plan (what is computed and why) first")
     r.set_defaults(func=_render)
-    pl = sub.add_parser("plan", help="print which effects a scene needs, why, and their expected cost")
-    pl.add_argument("scene", help="scene file (TOML)")
+    pl = sub.add_parser("plan", help="print which effects a scene needs, why, and their expected cost; or a filter's options",
+                        description="Print the effect plan of a scene (what is computed, why, at what cost). With --filter NAME "
+                                    "and no scene: list that method's options (shared and its own: type, allowed values, default).")
+    pl.add_argument("scene", nargs="?", help="scene file (TOML); leave out with --filter NAME to list the filter's options")
     pl.add_argument("--filter", help="filter to plan for (default: the scene's)")
+    pl.add_argument("--options", action="store_true", help="after the plan, list the filter's options too")
     pl.add_argument("--diagnostics", action="store_true", help="plan for per-pixel diagnostics too")
     pl.set_defaults(func=_plan)
     st = sub.add_parser("study", help="run a sweep (TOML) and write its results table", description="Run a study: every scenario x filter, cached and resumable.")
@@ -312,9 +350,23 @@ def _parser() -> argparse.ArgumentParser:
     vw.add_argument("--screenshot", help="render off screen to this PNG")
     vw.add_argument("--html", help="export an interactive vtk.js page (trame-pyvista) to this .html file")
     vw.set_defaults(func=_view)
-    ch = sub.add_parser("check", help="compare results against a baseline; exit 1 on regressions")
+    ch = sub.add_parser("check", help="compare results against a baseline; exit 1 when a value moved beyond its tolerance",
+                        formatter_class=argparse.RawDescriptionHelpFormatter,
+                        description="Compare every metric of every cell of a results table against a baseline (a results\n"
+                                    "CSV) within the study's [tolerances], else each metric's registry default.",
+                        epilog="exit codes:\n"
+                               "  0  every baseline cell compared and held (extra cells in the results are listed, not failed)\n"
+                               "  1  a value moved beyond its tolerance, worse OR better (a baseline pins numbers: accept new\n"
+                               "     ones deliberately with --update-baseline), a baseline cell is missing from the results,\n"
+                               "     or the comparison is incomplete; with --strict, extra cells too\n"
+                               "  2  a usage or input error (unreadable table or study.json, bad path)")
     ch.add_argument("results", help="results directory (or results.csv)")
-    ch.add_argument("--baseline", required=True, help="baseline results directory or CSV")
+    ch.add_argument("--baseline", required=True, help="baseline results CSV (or results directory)")
+    ch.add_argument("--strict", action="store_true", help="fail on cells in the results that the baseline lacks, too")
+    ch.add_argument("--json", action="store_true", help="print the whole comparison as JSON (null for NaN) to stdout")
+    ch.add_argument("--junit", metavar="FILE", help="write JUnit XML: one testcase per method x metric, failures list the changed cells")
+    ch.add_argument("--update-baseline", action="store_true", help="accept the results: print what changed against the old "
+                    "baseline (if any), then write the results' results.csv to --baseline FILE; exit 0")
     ch.set_defaults(func=_check)
     ex = sub.add_parser("export", help="write a scene for another renderer: glTF, OBJ, textures (EXR, PNG), camera.json",
                         description="Write the scene's meshes (glTF 2.0 and OBJ with uvs), textures (EXR linear, PNG sRGB) and "
@@ -341,6 +393,10 @@ def main(argv=None) -> int:
         parser.print_help(sys.stderr)
         return 2
     try:
+        if getattr(args, "plugin", None):
+            from aliasing.plugins import load_plugins
+
+            load_plugins(args.plugin, base=Path.cwd(), where="--plugin")
         return args.func(args)
     except AliasingError as e:
         print(f"aliasing {args.command}: error: {_one_line(e)}", file=sys.stderr)

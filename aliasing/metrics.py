@@ -335,8 +335,10 @@ class Metric:
     """One metric: ``compute(inputs) -> float``, the pixel set it is taken over (a column of the
     study's table: ``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px``), which way
     is better (``lower``, ``higher``, or ``zero`` for a signed measure whose ideal is 0), whether
-    a study computes it by default, its definition for the report, and whether it depends on the
-    pixel set (``per_pixel_set``: measured once per set asked for)."""
+    a study computes it by default, its definition for the report, whether it depends on the
+    pixel set (``per_pixel_set``: measured once per set asked for), and the absolute
+    ``tolerance`` `aliasing check` allows it where the study's ``[tolerances]`` names none (the
+    kernels are deterministic: it covers floating-point differences between machines)."""
 
     name: str
     compute: Callable
@@ -346,6 +348,7 @@ class Metric:
     default: bool = True
     needs_motion: bool = False
     per_pixel_set: bool = True
+    tolerance: float = 1e-9
 
 
 def _flicker_cell(x: MetricInputs) -> float:
@@ -361,26 +364,33 @@ def _flip_cell(x: MetricInputs) -> float:
 
 METRICS = {m.name: m for m in (
     Metric("aliasing_error", lambda x: aliasing_error(x.image, x.reference, x.undersampled), "undersampled_px", "lower",
-           "RMS error against the reference over the under-sampled pixels (a check or texel narrower than a pixel)"),
+           "RMS error against the reference over the under-sampled pixels (a check or texel narrower than a pixel)",
+           tolerance=1e-9),  # [0, 1] scale: float64 rounding of a mean over pixels stays far below it
     Metric("moire", lambda x: moire_energy(x.image, x.reference, x.mask), "pixels", "lower",
-           "spectral energy of the frame's luminance that the reference lacks, over the reference's energy"),
+           "spectral energy of the frame's luminance that the reference lacks, over the reference's energy",
+           tolerance=1e-9),  # a ratio of energies, order 1: as for the [0, 1] metrics
     Metric("blur", lambda x: blur(x.image, x.reference, x.resolvable), "resolvable_px", "zero",
            f"1 - gradient energy of the frame / of the reference where checks or texels are at least {RESOLVABLE_PX:g} px wide "
-           "(negative: extra, aliased detail)"),
-    Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over the pixel set"),
+           "(negative: extra, aliased detail)", tolerance=1e-9),  # a ratio near [-1, 1]: as for the [0, 1] metrics
+    Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over the pixel set",
+           tolerance=1e-9),  # [0, 1] scale
     Metric("psnr", lambda x: psnr(x.image, x.reference, x.mask), "pixels", "higher",
-           "peak signal-to-noise ratio of the luminance in dB over the pixel set (data range 1)"),
+           "peak signal-to-noise ratio of the luminance in dB over the pixel set (data range 1)",
+           tolerance=1e-6),  # dB: d(psnr) = 8.7 d(rms) / rms, ~1e-6 dB for a 1e-9 change of an RMS error near 0.01
     Metric("ssim", lambda x: ssim(x.image, x.reference, x.mask), "pixels", "higher",
-           "structural similarity of the luminance (scikit-image), averaged over the pixel set"),
+           "structural similarity of the luminance (scikit-image), averaged over the pixel set",
+           tolerance=1e-9),  # [0, 1] scale
     Metric("delta_e", lambda x: delta_e(x.image, x.reference, x.mask), "pixels", "lower", "mean CIEDE2000 (colour-science)",
-           default=False),
+           default=False, tolerance=1e-7),  # CIEDE2000 units, L* spans 0..100: the [0, 1] tolerance times 100
     Metric("flip", _flip_cell, "pixels", "lower",
            f"mean NVIDIA FLIP (flip-evaluator, LDR: sRGB-encoded, clipped to [0, 1]) at {FLIP_PPD:.0f} pixels per degree",
-           default=False),
+           default=False, tolerance=1e-9),  # [0, 1] scale
     Metric("flicker", _flicker_cell, "flicker_px", "lower",
-           "temporal std of the luminance under sub-pixel camera motion minus the reference's", needs_motion=True),
+           "temporal std of the luminance under sub-pixel camera motion minus the reference's", needs_motion=True,
+           tolerance=1e-9),  # a difference of luminance stds, [0, 1] scale
     Metric("uv_error", lambda x: x.uv_error, "pixels", "lower",
-           "RMS texel distance of the interpolated (u, v) from the exact values", default=False, per_pixel_set=False),
+           "RMS texel distance of the interpolated (u, v) from the exact values", default=False, per_pixel_set=False,
+           tolerance=1e-6),  # texels: 1e-9 of the [0, 1] uv range times textures of up to ~1000 texels
 )}
 
 

@@ -445,13 +445,17 @@ def test_check_refuses_to_pass_on_nothing(tmp_path, capsys, study_dir):
          "in the results but not in the baseline"),
         (base.drop(columns=["rmse", "aliasing_error", "blur", "mean_lod", "texels_per_pixel"]), "no metric column in common"),
         (base.iloc[:0], "holds no cells"),
-        (base.iloc[:1], "cell in the results but not in the baseline"),
         (pd.concat([base, base.iloc[:1]]), "more than once"),
-        (base.assign(distance=99.0), "cell missing from the results"),
+        (base.assign(distance=99.0), "missing cells (in the baseline, not in the results"),
     ):
         rc, err = check(edit)
         assert rc == 1, (expect, err)
         assert expect in err, (expect, err)
+    # cells in the results only are listed; they fail with --strict
+    rc, err = check(base.iloc[:1])
+    assert rc == 0 and "extra cells (in the results, not in the baseline" in err, err
+    rc, err = run_cli(["check", r, "--baseline", tmp_path / "base.csv", "--strict"], capsys)
+    assert rc == 1 and "extra cells (--strict)" in err, err
     # results with no metric columns at all
     res = tmp_path / "res.csv"
     base.drop(columns=["rmse", "aliasing_error", "blur", "mean_lod", "texels_per_pixel"]).to_csv(res, index=False)

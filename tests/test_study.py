@@ -129,7 +129,8 @@ def test_check_names_each_metric_and_cell_that_moved(tmp_path, capsys):
     moved.to_csv(tmp_path / "moved.csv", index=False)
     assert main(["check", str(out), "--baseline", str(tmp_path / "moved.csv")]) == 1
     err = capsys.readouterr().err
-    assert err.count("rmse moved from") == 2 and "filter=trilinear" in err and "obliquity=75.0" in err
+    moved = [line.split() for line in err.splitlines() if line.split()[:2] == ["trilinear", "rmse"] and line.split()[-1] == "better"]
+    assert sorted(m[2] for m in moved) == ["obliquity=0", "obliquity=75"], err
 
 
 def test_ci_small_study_holds_the_committed_baseline(tmp_path):
