@@ -2,6 +2,8 @@
 
 A scene file looks like ``studies/oblique_plane.toml``::
 
+    plugins = ["my_filters.py"]   # optional: plug-in files (relative to this file) or modules
+
     [camera]
     position = [0, 0, 0]
     target = [0, 0, 1]
@@ -44,10 +46,11 @@ import numpy as np
 from aliasing.camera import PROJECTIONS, Camera, check_frame_memory
 from aliasing import limits
 from aliasing.errors import AliasingError, SceneError, suggest
+from aliasing.file_reference import key_names, key_variants
 from aliasing.filters import DEFAULT_FILTER, FilterOptions
 from aliasing.geometry import Mesh, checker_plane, grid, mappings
 from aliasing.raster import INTERPOLATIONS
-from aliasing.methods import check_method, check_options, is_peer, unknown_message
+from aliasing.methods import check_method, is_peer, parse_options, unknown_message
 from aliasing.texture import BUNDLED_IMAGES, Texture, bundled_image, checkerboard, read_texture
 from aliasing.texture.colour_space import ENCODINGS
 from aliasing.texture.wrap import WRAP_MODES
@@ -167,7 +170,8 @@ class _Ctx:
 
 
 # -- sections ----------------------------------------------------------------------------------
-_CAMERA_KEYS = ("position", "target", "up", "fov_y", "resolution", "near", "far", "projection", "ortho_height")
+# every section's keys, in the order messages list them: the table that documents them (docs/file-reference.md)
+_CAMERA_KEYS = key_names("scene", "camera")
 
 
 def _camera(ctx: _Ctx, t: dict) -> Camera:
@@ -203,11 +207,7 @@ def _camera(ctx: _Ctx, t: dict) -> Camera:
         ctx.fail("", str(e).replace("camera.width", "camera.resolution[0]").replace("camera.height", "camera.resolution[1]"))
 
 
-_TEX_KEYS = {
-    "checker": ("kind", "size", "checks", "colors", "encoding", "wrap", "border"),
-    "file": ("kind", "path", "encoding", "wrap", "border"),
-    "skimage": ("kind", "image", "encoding", "wrap", "border"),
-}
+_TEX_KEYS = key_variants("scene", "textures.NAME")  # kind -> keys
 
 
 def _int_or_pair(ctx, t, key, where, default):
@@ -265,18 +265,7 @@ def _texture(ctx: _Ctx, name: str, t: dict, base: Path) -> Texture:
         ctx.fail(where, f"is invalid: {e}")
 
 
-_PLACEMENT = ("translate", "rotate")
-_OBJ_KEYS = {
-    "checker_plane": ("type", "texture", "size", "repeats", "distance", "obliquity", "rotation", "subdivisions"),
-    "grid": ("type", "texture", "subdivisions", "width", "height", "uv0", "uv1") + _PLACEMENT,
-    "plane": ("type", "texture", "width", "height", "uv0", "uv1") + _PLACEMENT,
-    "mesh": ("type", "texture", "positions", "uvs", "triangles", "proxy", "method", "proxy_radius", "proxy_height",
-             "proxy_translate") + _PLACEMENT,
-    "cylinder": ("type", "texture", "n_around", "n_height", "radius", "height") + _PLACEMENT,
-    "sphere": ("type", "texture", "n_lon", "n_lat", "radius") + _PLACEMENT,
-    "cube": ("type", "texture", "subdivisions", "size") + _PLACEMENT,
-    "file": ("type", "texture", "path", "proxy", "method", "proxy_radius", "proxy_height", "proxy_translate") + _PLACEMENT,
-}
+_OBJ_KEYS = key_variants("scene", "objects[]")  # type -> keys
 
 
 def _rotation_matrix(deg) -> np.ndarray:
@@ -393,7 +382,7 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
     return SceneObject(mesh, tex, dict(t))
 
 
-_RENDER_KEYS = ("filter", "interpolation", "background", "options")
+_RENDER_KEYS = key_names("scene", "render")
 
 
 def _render(ctx: _Ctx, t: dict) -> RenderSettings:
@@ -401,16 +390,15 @@ def _render(ctx: _Ctx, t: dict) -> RenderSettings:
     opts = t.get("options", {})
     if not isinstance(opts, dict):
         ctx.fail("render.options", f"must be a table of filter options, got {type(opts).__name__}")
-    try:
-        options = FilterOptions.from_mapping(opts, where="render.options")
-    except AliasingError as e:
-        ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
     method = t.get("filter", DEFAULT_FILTER)
     try:
         method = check_method(method)  # a filter, "reference" or a peer (gl:trilinear ...)
-        check_options(method, options, "render.options")
     except AliasingError as e:
         ctx.fail("render.filter", f"is invalid: {e}" if is_peer(method) else unknown_message(method))
+    try:  # the filter's own options (its descriptor's) with the shared ones, for this filter
+        options = parse_options(method, opts, "render.options")
+    except AliasingError as e:
+        ctx.fail("", str(e) if "render.options" in str(e) else f"render.options: {e}")
     return RenderSettings(
         filter=method,
         interpolation=ctx.choice(t, "interpolation", "render", INTERPOLATIONS, "perspective"),
@@ -428,7 +416,14 @@ def parse_texture(table: dict, *, name: str = "texture", source: str = "<texture
 def parse_scene(data: dict, *, source: str = "<scene>", base: Path | str = ".") -> Scene:
     """Validate a scene given as a parsed TOML mapping; relative texture paths resolve from ``base``."""
     ctx = _Ctx(source)
-    ctx.keys(data, "", ("camera", "texture", "textures", "objects", "render"))
+    ctx.keys(data, "", key_names("scene", ""))
+    if "plugins" in data:  # before the render table: a plug-in registers the filter it may name
+        from aliasing.plugins import load_plugins
+
+        try:
+            load_plugins(data["plugins"], base=base, where=f"{source}: plugins")
+        except AliasingError as e:
+            raise SceneError(str(e)) from None
     camera = _camera(ctx, data.get("camera", {}))
     if "texture" in data and "textures" in data:
         ctx.fail("texture", "and [textures.*] cannot both be given; name each texture under [textures.NAME]")

@@ -65,9 +65,10 @@ import numpy as np
 
 from aliasing import limits
 from aliasing.errors import AliasingError, StudyError, suggest
-from aliasing.filters import FilterOptions
+from aliasing.file_reference import key_defaults, key_names
+from aliasing.filters import FilterOptions, filter_names, get_descriptor
 from aliasing.metrics import get_metric, metric_names
-from aliasing.methods import check_method, check_options, is_peer, method_names, unknown_message
+from aliasing.methods import check_method, is_peer, method_names, parse_options, unknown_message
 from aliasing.pixel_sets import DEFAULT_PIXEL_SET, PIXEL_SETS
 from aliasing.plugins import load_plugins
 from aliasing.texture import BUNDLED_IMAGES
@@ -76,9 +77,10 @@ __all__ = ["Study", "FilterSpec", "load_study", "parse_study", "METRICS", "AXES"
 
 #: Every metric a study can compute (the registry: `aliasing.metrics.METRICS`).
 METRICS = tuple(metric_names())
-AXES = ("distance", "obliquity", "rotation", "texture_size", "checks", "resolution", "subdivisions", "interpolation", "texture")
-_AXIS_DEFAULTS = {"distance": [4.0], "obliquity": [60.0], "rotation": [0.0], "texture_size": [256], "checks": [16], "resolution": [128],
-                  "subdivisions": [1], "interpolation": ["perspective"], "texture": ["checker"]}
+# the sections' keys and defaults, in the order messages list them: the table that documents them (docs/file-reference.md)
+AXES = key_names("study", "axes")
+_AXIS_DEFAULTS = key_defaults("study", "axes")
+_FILTER_KEYS = key_names("study", "filters[]")
 #: The texture axis's name for the analytic checkerboard of the texture_size and checks axes.
 CHECKER = "checker"
 _INTEGER_AXES = ("texture_size", "checks", "resolution", "subdivisions")
@@ -86,6 +88,10 @@ _INTEGER_AXES = ("texture_size", "checks", "resolution", "subdivisions")
 
 @dataclass(frozen=True)
 class FilterSpec:
+    """One ``[[filters]]`` entry: the method, its options, and its label: the one given, else
+    `auto_label` (the name, with the options that differ from the defaults: ``aniso[max_aniso=4]``).
+    ``key``, the results' ``filter`` column, is the label or the name."""
+
     name: str
     options: FilterOptions = field(default_factory=FilterOptions)
     label: str = ""
@@ -93,6 +99,45 @@ class FilterSpec:
     @property
     def key(self) -> str:
         return self.label or self.name
+
+
+def _option_text(values: dict) -> str:
+    def one(v):
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        return format(v, ".12g") if isinstance(v, float) else str(v)
+
+    return ", ".join(f"{k}={one(v)}" for k, v in values.items())
+
+
+def auto_label(method: str, options: FilterOptions) -> str:
+    """"" where every option is at its default (the key stays the name, as before options had
+    labels of their own), else ``NAME[k=v, ...]`` over the options that differ (the shared ones in
+    `FilterOptions` order, then the filter's own); the reference ignores options: always ""."""
+    if method == "reference":
+        return ""
+    changed = options.non_defaults(get_descriptor(method) if method in filter_names() else None)
+    return f"{method}[{_option_text(changed)}]" if changed else ""
+
+
+def _option_sweep(src, where, values: dict, label: str) -> list:
+    """[(label, options table)]: the table itself, or with list values (``sigma = [0.5, 1.0]``)
+    one table per combination, a given label suffixed with the swept values (else ``""``: the
+    entries get `auto_label` s)."""
+    swept = {k: v for k, v in values.items() if isinstance(v, list)}
+    if not swept:
+        return [(label, values)]
+    for k, v in swept.items():
+        if not v:
+            _fail(src, f"{where}.options.{k}", "is an empty list; give one value, or a list of the values to sweep")
+    n = math.prod(len(v) for v in swept.values())
+    if n > limits.MAX_STUDY_AXIS:
+        _fail(src, f"{where}.options", f"sweeps {n} combinations; at most {limits.MAX_STUDY_AXIS} per [[filters]] entry")
+    out = []
+    for combo in itertools.product(*swept.values()):
+        chosen = dict(zip(swept, combo, strict=True))
+        out.append((f"{label}[{_option_text(chosen)}]" if label else "", {**values, **chosen}))
+    return out
 
 
 @dataclass(frozen=True)
@@ -253,7 +298,7 @@ def _textures(src, data, base: Path):
 
 
 def parse_study(data: dict, *, source: str = "<study>", name: str = "study", base: Path | str = ".") -> Study:
-    allowed = ("plugins", "scene", "axes", "filters", "metrics", "tolerances", "output", "textures")
+    allowed = key_names("study", "")
     for key in data:
         if key not in allowed:
             _fail(source, key, f"is not a known section{suggest(key, allowed)}; valid: {', '.join(allowed)}")
@@ -261,9 +306,9 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
         plugins = load_plugins(data.get("plugins", []), base=base, where=f"{source}: plugins")
     except AliasingError as e:
         raise StudyError(str(e)) from None
-    scene = {"fov_y": 60.0, "plane_size": 40.0, "repeats": 20.0}
+    scene = key_defaults("study", "scene")
     bounds = {"fov_y": (0.0, 180.0), "plane_size": (limits.MIN_LENGTH, limits.MAX_COORD), "repeats": (0.0, limits.MAX_REPEATS)}
-    for key, val in _table(source, data, "scene", "fov_y, plane_size, repeats").items():
+    for key, val in _table(source, data, "scene", ", ".join(scene)).items():
         if key not in scene:
             _fail(source, f"scene.{key}", f"is not a known key{suggest(key, scene)}; valid: {', '.join(scene)}")
         if isinstance(val, bool) or not isinstance(val, (int, float)) or not math.isfinite(val) or not val > 0:
@@ -303,24 +348,26 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
         if not isinstance(f.get("label", ""), str):
             _fail(source, f"{where}.label", f"must be a string, got {f['label']!r}")
         for key in f:
-            if key not in ("name", "options", "label"):
-                _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, ['name', 'options', 'label'])}")
+            if key not in _FILTER_KEYS:
+                _fail(source, f"{where}.{key}", f"is not a known key{suggest(key, _FILTER_KEYS)}")
         try:
             method = check_method(f["name"])  # a filter, "reference" or a peer (gl:aniso16, oiio:trilinear, mitsuba:spp64)
         except AliasingError as e:
             _fail(source, f"{where}.name", f"is invalid: {e}" if is_peer(f["name"]) else unknown_message(f["name"]))
-        try:
-            opts = FilterOptions.from_mapping(f.get("options", {}), where=f"{where}.options")
-            check_options(method, opts, f"{where}.options")
-        except AliasingError as e:
-            raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
-        filters.append(FilterSpec(method, opts, str(f.get("label", ""))))
+        for label, values in _option_sweep(source, where, f.get("options", {}), str(f.get("label", ""))):
+            try:  # the filter's descriptor declares its own options: checked with the shared ones
+                opts = parse_options(method, values, f"{where}.options")
+            except AliasingError as e:
+                raise StudyError(f"{source}: {e}" if f"{where}.options" in str(e) else f"{source}: {where}.options: {e}") from None
+            filters.append(FilterSpec(method, opts, label or auto_label(method, opts)))
     keys = [f.key for f in filters]
-    if len(set(keys)) != len(keys):
-        _fail(source, "filters", "has two entries with the same name and no distinct label; give each a label")
+    for key in keys:
+        if keys.count(key) > 1:
+            _fail(source, "filters", f"has two entries with the filter key {key!r} (the same name, options and label); "
+                                     f"give each a distinct label, or different options")
     if all(f.name == "reference" for f in filters):
         _fail(source, "filters", "names only the reference, which every metric compares against; add a filter (e.g. name = \"trilinear\")")
-    met_keys = ["compute", "flicker_frames", "repeats", "save_frames", "pixel_sets"]
+    met_keys = list(key_names("study", "metrics"))
     met = _table(source, data, "metrics", ", ".join(met_keys))
     for key in met:
         if key not in met_keys:
