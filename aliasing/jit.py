@@ -20,7 +20,7 @@ class PackageCacheLocator:
     only the file that defines a kernel: a kernel that inlined a function from another module
     keeps its old machine code after that module is edited, and a second checkout (a fresh clone
     in CI) compiles everything again. This locator names the cache folder by the module's place in
-    the package and the digest of its kernel closure (`aliasing.fingerprint.kernel_digest`), and
+    the package and the digest of its kernel closure (`aliasing.sources.kernel_digest`), and
     uses that digest as the freshness stamp: an edit anywhere in the closure compiles anew, an
     identical checkout anywhere reuses the cache. The folder is under ``NUMBA_CACHE_DIR`` when set,
     else the module's ``__pycache__``; a file outside the package is left to numba's locators.
@@ -54,12 +54,12 @@ class PackageCacheLocator:
 
         from numba.core import config
 
-        from aliasing.fingerprint import _PACKAGE_DIR, kernel_digest
+        from aliasing.sources import PACKAGE_DIR, kernel_digest
 
         digest = kernel_digest(py_file)
         if digest is None:
             return None
-        rel = Path(py_file).resolve().relative_to(_PACKAGE_DIR).with_suffix("")
+        rel = Path(py_file).resolve().relative_to(PACKAGE_DIR).with_suffix("")
         name = "aliasing-" + "-".join(rel.parts) + "-" + digest[:16]
         base = config.CACHE_DIR or os.path.join(os.path.dirname(os.path.abspath(py_file)), "__pycache__")
         self = cls(py_func, py_file, digest, os.path.join(base, name))

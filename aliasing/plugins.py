@@ -62,7 +62,7 @@ class Plugin:
         """Refuse a plug-in file edited since it was loaded: this process runs the old text, so
         numbers made now would not come from the file as it is (load it again to use the edit)."""
         if self.kind == "file" and Path(self.file).is_file():
-            from aliasing.fingerprint import file_sha256
+            from aliasing.sources import file_sha256
 
             if file_sha256(self.file) != self.sha256:
                 raise PluginError(f"plug-in file {self.file!r} changed since it was loaded; load it again "
@@ -186,7 +186,7 @@ def load_plugins(specs, *, base=None, where: str = "plugins") -> tuple:
 def _sha(file: str) -> str:
     if not file or not Path(file).is_file():
         return ""
-    from aliasing.fingerprint import file_sha256
+    from aliasing.sources import file_sha256
 
     return file_sha256(file)
 
@@ -222,16 +222,29 @@ def _script_filters() -> dict:
 def plugin_records() -> list:
     """Every plug-in filter known here, as `Plugin.record` dicts: the loaded files and modules,
     the entry points (with their distribution) and the filters registered from scripts."""
-    from aliasing.filters.registry import entry_point_plugins
-
     out = [p.record() for p in _LOADED.values()]
-    out += [p.record() for p in entry_point_plugins()]
+    out += [p.record() for p in _entry_point_plugins()]
     for name, d in _script_filters().items():
-        from aliasing.fingerprint import _origin
+        from aliasing.sources import module_origin as _origin
 
         path, _ = _origin(d.module) if d.module not in ("", "__main__", "__mp_main__") else (None, False)
         out.append(Plugin(d.module or "__main__", "script", d.module or "__main__", str(path or ""), _sha(str(path or "")),
                           *_distribution(d.module) if path else ("", ""), (name,)).record())
+    return out
+
+
+def _entry_point_plugins() -> list:
+    """The entry-point plug-ins that registered a filter, as `Plugin` records."""
+    from aliasing.filters.registry import descriptors, entry_points
+
+    reg = descriptors()
+    out = []
+    for name, ep in entry_points().items():
+        module = reg[name].module if name in reg else ep.value.split(":")[0]
+        file = getattr(sys.modules.get(module), "__file__", "") or ""
+        dist = getattr(ep, "dist", None)
+        out.append(Plugin(ep.value, "entry point", module, file, _sha(file), dist.name if dist else "", dist.version if dist else "",
+                          (name,), str(Path(file).resolve().parent) if file else ""))
     return out
 
 
@@ -241,7 +254,7 @@ def worker_payload() -> bytes:
     a notebook (by value); a filter that cannot be sent is refused in one line."""
     import cloudpickle
 
-    from aliasing.fingerprint import _origin
+    from aliasing.sources import module_origin as _origin
 
     files, modules, by_value = [], [], []
     for p in _LOADED.values():

@@ -8,13 +8,13 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: Lowest first. A module may import from its own layer and the ones below.
 LAYERS = [
-    ["aliasing", "aliasing.errors", "aliasing.atomic", "aliasing.limits", "aliasing.jit", "aliasing.components"],
+    ["aliasing", "aliasing.errors", "aliasing.atomic", "aliasing.limits", "aliasing.sources", "aliasing.jit", "aliasing.components"],
     ["aliasing.camera", "aliasing.texture", "aliasing.geometry", "aliasing.footprint", "aliasing.pixel_sets", "aliasing.alignment"],
     ["aliasing.raster"],
     ["aliasing.filters"],
     ["aliasing.reference", "aliasing.frame"],
     ["aliasing.metrics", "aliasing.scene", "aliasing.plan", "aliasing.render", "aliasing.methods", "aliasing.peers", "aliasing.interchange", "aliasing.distortion",
-     "aliasing.pixel_footprints"],
+     "aliasing.pixel_footprints", "aliasing.plugins", "aliasing.fingerprint", "aliasing.file_reference"],
     ["aliasing.study"],
     ["aliasing.report"],
     ["aliasing.cli", "aliasing.__main__"],

@@ -11,14 +11,11 @@ the project.
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 from aliasing.errors import FilterError, suggest
 from aliasing.filters.descriptor import FilterDescriptor
 
 __all__ = ["register_filter", "unregister_filter", "get_descriptor", "filter_names", "descriptors", "broken_plugins", "origin",
-           "entry_point_plugins", "ENTRY_POINT_GROUP"]
+           "entry_points", "ENTRY_POINT_GROUP"]
 
 ENTRY_POINT_GROUP = "aliasing.filters"
 _REGISTRY: dict[str, FilterDescriptor] = {}
@@ -97,20 +94,10 @@ def origin(name: str) -> str:
     return "script"
 
 
-def entry_point_plugins() -> list:
-    """The entry-point plug-ins that registered a filter, as `aliasing.plugins.Plugin` records."""
-    from aliasing.plugins import Plugin, _sha
-
+def entry_points() -> dict:
+    """{filter name: its importlib.metadata.EntryPoint} of the filters entry points registered."""
     _load_entry_points()
-    out = []
-    for name, ep in _FROM_ENTRY_POINTS.items():
-        module = _REGISTRY[name].module if name in _REGISTRY else ep.value.split(":")[0]
-        mod = sys.modules.get(module)
-        file = getattr(mod, "__file__", "") or ""
-        dist = getattr(ep, "dist", None)
-        out.append(Plugin(ep.value, "entry point", module, file, _sha(file), dist.name if dist else "", dist.version if dist else "",
-                          (name,), str(Path(file).resolve().parent) if file else ""))
-    return out
+    return dict(_FROM_ENTRY_POINTS)
 
 
 def descriptors() -> dict[str, FilterDescriptor]:

@@ -72,7 +72,10 @@ class PeerFamily:
     ``modes``: the canonical names listed by `aliasing.methods.method_names`; ``grammar``: one
     line saying how modes are spelled; ``component``: the `aliasing.components` feature whose
     modules ``draw`` imports; ``options``: the `FilterOptions` fields the family honours (a
-    study or scene setting any other away from its default is refused, not silently ignored).
+    study or scene setting any other away from its default is refused, not silently ignored);
+    ``versions() -> dict``: what identifies the renderer behind the family beyond its Python
+    modules' versions (a GL driver's renderer and version strings), part of its cells'
+    fingerprint (`aliasing.fingerprint`); None when the modules' versions say it all.
     """
 
     prefix: str
@@ -84,6 +87,7 @@ class PeerFamily:
     draw: Callable
     describe: Callable
     options: tuple = ()
+    versions: Callable | None = None
 
 
 def composite(rgb: np.ndarray, coverage: np.ndarray, background) -> np.ndarray:

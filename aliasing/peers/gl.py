@@ -218,5 +218,11 @@ def draw(scene, mode: str, fragments=None, options=None) -> PeerImage:
                      {"setup": t1 - t0, "shade": t2 - t1})
 
 
+def versions() -> dict:
+    """The GL driver behind the frames (Mesa's llvmpipe of one release draws differently from another's)."""
+    ctx = _context()[1]
+    return {k: ctx.info[k] for k in ("GL_RENDERER", "GL_VERSION", "GL_VENDOR")}
+
+
 FAMILY = PeerFamily("gl", "OpenGL 3.3 through moderngl on Mesa llvmpipe (EGL, headless)", "gl", tuple(_CANONICAL),
-                    f"gl:MODE with MODE one of {_VALID}", parse, draw, describe)
+                    f"gl:MODE with MODE one of {_VALID}", parse, draw, describe, versions=versions)

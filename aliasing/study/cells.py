@@ -26,7 +26,7 @@ __all__ = ["cell_key", "run_scenario", "scenario_scene", "scenario_fragments", "
 def environment() -> dict:
     """The row's ``env_*`` columns: this package, Python, the machine and the libraries that move
     numbers (`aliasing.fingerprint.LIBRARIES`)."""
-    from aliasing.fingerprint import library_versions
+    from aliasing.sources import library_versions
 
     return {"aliasing": __version__, **library_versions(), "machine": platform.machine()}
 

@@ -80,7 +80,7 @@ def _prepare(out: Path):
 def _study_json(study) -> str:
     """The study as run: its settings, the fingerprint of each method's code (`aliasing.fingerprint`),
     the libraries' versions and every plug-in (module, file, SHA-256, distribution)."""
-    from aliasing.fingerprint import library_versions
+    from aliasing.sources import library_versions
     from aliasing.plugins import plugin_records
 
     d = dataclasses.asdict(dataclasses.replace(study, fingerprints={}, plugins=()))
