@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import importlib
 import json
+import math
 import re
 import sys
 from dataclasses import dataclass
@@ -431,18 +432,31 @@ def choices(key: Key, section: Section | None = None, kind: str = "") -> tuple:
 
 # -- the Markdown page ---------------------------------------------------------------------------
 def toml_value(v) -> str:
-    """``v`` as a TOML literal."""
+    """``v`` as a TOML literal (numbers with nan and inf, strings, booleans, lists, inline tables;
+    a key that is not bare is quoted)."""
     if isinstance(v, bool):
         return "true" if v else "false"
-    if isinstance(v, (int, float)):
+    if isinstance(v, int):
+        return str(v)
+    if isinstance(v, float):
+        if math.isnan(v):
+            return "nan"
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
         return repr(v)
     if isinstance(v, str):
         return json.dumps(v)
     if isinstance(v, list):
         return "[" + ", ".join(toml_value(x) for x in v) + "]"
     if isinstance(v, dict):
-        return "{ " + ", ".join(f"{k} = {toml_value(x)}" for k, x in v.items()) + " }" if v else "{}"
+        return "{ " + ", ".join(f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()) + " }" if v else "{}"
     raise TypeError(f"no TOML literal for {v!r}")
+
+
+def toml_key(k) -> str:
+    """A TOML key: bare where TOML allows it, else quoted."""
+    k = str(k)
+    return k if k and all(c.isascii() and (c.isalnum() or c in "_-") for c in k) else json.dumps(k)
 
 
 def _range(key: Key) -> str:

@@ -11,32 +11,16 @@ import re
 import shutil
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from plugin_sources import GREYED
 
 from aliasing.fingerprint import method_fingerprint
 from aliasing.sources import kernel_digest, source_closure
 
 ROOT = Path(__file__).resolve().parents[1]
-
-PLUGIN = '''
-"""A plug-in filter: bilinear, pulled towards grey by WEIGHT (only to have numbers that move)."""
-import numpy as np
-
-from aliasing.filters import FilterDescriptor, get_filter, register_filter
-
-WEIGHT = 0.9
-
-
-def sample(texture, uv, jacobian, *, options=None, diagnostics=None):
-    return WEIGHT * get_filter("bilinear")(texture, uv, None) + (1.0 - WEIGHT) * 0.5
-
-
-register_filter(FilterDescriptor("greyed", sample, summary="bilinear pulled towards grey"), replace=True)
-'''
 
 STUDY = """
 plugins = ["greyed.py"]
@@ -82,7 +66,7 @@ def copy(tmp_path_factory):
     shutil.copytree(ROOT / "aliasing", pkg / "aliasing", ignore=shutil.ignore_patterns("__pycache__"))
     work = base / "work"
     work.mkdir()
-    (work / "greyed.py").write_text(textwrap.dedent(PLUGIN))
+    (work / "greyed.py").write_text(GREYED.format(name="greyed", weight=0.9))
     (work / "s.toml").write_text(STUDY)
     return pkg, work
 

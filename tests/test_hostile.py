@@ -21,6 +21,7 @@ from hypothesis import strategies as st
 from aliasing import limits
 from aliasing.cli import main
 from aliasing.errors import SceneError
+from aliasing.file_reference import toml_key, toml_value
 from aliasing.filters import FilterOptions, get_filter
 from aliasing.render import render
 from aliasing.scene import parse_scene
@@ -49,27 +50,6 @@ def one_line_error(err: str, *fields):
     return lines[0]
 
 
-def toml_value(v) -> str:
-    """A value as TOML (numbers, nan/inf, strings, booleans, lists, inline tables)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, int):
-        return str(v)
-    if isinstance(v, float):
-        if math.isnan(v):
-            return "nan"
-        if math.isinf(v):
-            return "inf" if v > 0 else "-inf"
-        return repr(v)
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, list):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    if isinstance(v, dict):
-        return "{ " + ", ".join(f"{json.dumps(str(k))} = {toml_value(x)}" for k, x in v.items()) + " }"
-    raise TypeError(v)
-
-
 def toml_doc(d: dict) -> str:
     lines = []
     for key, v in d.items():
@@ -78,11 +58,11 @@ def toml_doc(d: dict) -> str:
     for key, v in d.items():
         if isinstance(v, dict):
             lines.append(f"[{json.dumps(key)}]")
-            lines += [f"{json.dumps(str(k))} = {toml_value(x)}" for k, x in v.items()]
+            lines += [f"{toml_key(k)} = {toml_value(x)}" for k, x in v.items()]
         elif isinstance(v, list) and v and all(isinstance(x, dict) for x in v):
             for x in v:
                 lines.append(f"[[{json.dumps(key)}]]")
-                lines += [f"{json.dumps(str(k))} = {toml_value(y)}" for k, y in x.items()]
+                lines += [f"{toml_key(k)} = {toml_value(y)}" for k, y in x.items()]
     return "\n".join(lines) + "\n"
 
 

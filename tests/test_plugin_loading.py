@@ -7,11 +7,11 @@ import json
 import os
 import subprocess
 import sys
-import textwrap
 from pathlib import Path
 
 import pandas as pd
 import pytest
+from plugin_sources import GREYED
 
 from aliasing.cli import main
 from aliasing.errors import PluginError
@@ -20,18 +20,6 @@ from aliasing.plugins import load_plugin
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "studies" / "oblique_plane.toml"
-
-PLUGIN = '''
-"""A plug-in file: bilinear pulled towards grey (numbers that differ from bilinear's)."""
-from aliasing.filters import FilterDescriptor, get_filter, register_filter
-
-
-def sample(texture, uv, jacobian, *, options=None, diagnostics=None):
-    return 0.75 * get_filter("bilinear")(texture, uv, None) + 0.125
-
-
-register_filter(FilterDescriptor("{name}", sample, summary="bilinear pulled towards grey"), replace=True)
-'''
 
 STUDY = """
 plugins = [{plugins}]
@@ -59,7 +47,7 @@ def plugin_file(tmp_path):
     folder = tmp_path / "mine"
     folder.mkdir()
     path = folder / "greyish.py"
-    path.write_text(textwrap.dedent(PLUGIN.format(name="greyish")))
+    path.write_text(GREYED.format(name="greyish", weight=0.75))
     yield path
     if "greyish" in filter_names():
         unregister_filter("greyish")
@@ -208,7 +196,7 @@ def test_a_plugin_file_edited_after_loading_is_refused_before_a_study_runs(plugi
     folder = plugin_file.parent
     (folder / "s.toml").write_text(STUDY.format(plugins='"greyish.py"', name="greyish"))
     study = load_study(folder / "s.toml")
-    plugin_file.write_text(plugin_file.read_text().replace("0.75", "0.5"))
+    plugin_file.write_text(plugin_file.read_text().replace("WEIGHT = 0.75", "WEIGHT = 0.5"))
     with pytest.raises(PluginError, match="changed since it was loaded"):
         run_study(study, tmp_path / "r", workers=1, progress=False)
     load_plugin(str(plugin_file))  # loading it again takes the edit
