@@ -232,7 +232,6 @@ STUDY = (
             "or names"),
         Key("metrics", "table", {}, "what is measured against the reference"),
         Key("tolerances", "table", {}, "for `aliasing check`: the absolute tolerance of each metric"),
-        Key("output", "any", Computed("none"), "ignored (the results directory is `aliasing study -o`)"),
         Key("textures", "table", {}, "fixed textures by name, for axes.texture"),
     )),
     Section("scene", (

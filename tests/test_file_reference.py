@@ -44,7 +44,6 @@ SAMPLES = {
     ("scene", "objects[].triangles"): MESH["triangles"],
     ("scene", "objects[].proxy"): "sphere",
     ("scene", "objects[].path"): str(TEAPOT),
-    ("study", "output"): "ignored",
     ("study", "filters[].name"): "trilinear",
     ("study", "tolerances.METRIC"): 1e-9,
     ("study", "textures.NAME"): {"kind": "skimage", "image": "brick"},

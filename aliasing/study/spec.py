@@ -300,6 +300,9 @@ def _textures(src, data, base: Path):
 def parse_study(data: dict, *, source: str = "<study>", name: str = "study", base: Path | str = ".") -> Study:
     allowed = key_names("study", "")
     for key in data:
+        if key == "output":  # accepted and ignored once: the results folder was never the file's to choose
+            _fail(source, key, "is not a study key: the results folder is given when the study runs, "
+                               "`aliasing study FILE -o DIR` (default results/STUDY_NAME); remove it")
         if key not in allowed:
             _fail(source, key, f"is not a known section{suggest(key, allowed)}; valid: {', '.join(allowed)}")
     try:  # before the filters: a plug-in registers the names they may use
