@@ -178,3 +178,11 @@ def test_peer_methods_parse_to_their_canonical_names_and_keep_the_study_name():
         parse_study({"filters": [{"name": "gl:trilinear", "options": {"max_aniso": 4}}]})
     with pytest.raises(StudyError, match=r"filters\[0\].name is invalid: .*\[1, 4096\]"):
         parse_study({"filters": ["mitsuba:spp0"]})
+
+
+def test_a_study_file_cannot_choose_its_results_folder():
+    from aliasing.errors import StudyError
+    from aliasing.study.spec import parse_study
+
+    with pytest.raises(StudyError, match=r"output is not a study key.*aliasing study FILE -o DIR"):
+        parse_study({"output": "results/elsewhere", "filters": [{"name": "bilinear"}]})
