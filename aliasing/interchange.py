@@ -9,9 +9,13 @@ renderer scored against the ground truth (`score_frame`), after a check that it 
   orthographic) camera node;
 - ``mesh.obj`` + ``mesh.mtl``: the same meshes as Wavefront OBJ, with ``vt u (1 - v)``: OBJ and
   the renderers that read it put vt's v = 0 at the image's *bottom* row, ours is the top;
-- ``textures/NAME.exr`` (linear light, float32) and ``textures/NAME.png`` (sRGB-encoded, 8-bit);
+- ``textures/NAME.exr`` (linear light, float32) and ``textures/NAME.png`` (sRGB-encoded, 8-bit),
+  NAME the texture's name made safe as a file name (`texture_file_names`);
 - ``camera.json``: the camera with every convention spelled out (handedness, axes, fov axis,
   pixel centres, v direction, depth range), its matrices, and what frame to send back.
+
+Reading ``mesh.obj`` back (``type = "file"``, `aliasing.geometry.obj`) undoes the ``1 - v``: the
+round trip gives the same uv to float32 rounding. The export writes all its files or none.
 
 `score_frame` takes a frame (an EXR of linear light, or any image OpenImageIO reads: an sRGB
 PNG is decoded), checks its size and alignment against our own bilinear frame of the scene
@@ -25,6 +29,7 @@ from __future__ import annotations
 import base64
 import json
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,7 +39,8 @@ from aliasing.atomic import write_atomic
 from aliasing.errors import AliasingError, OutputError
 from aliasing.filters import PLAIN_FILTER
 
-__all__ = ["export_scene", "score_frame", "Score", "camera_conventions"]
+__all__ = ["export_scene", "score_frame", "Score", "camera_conventions", "texture_file_names", "scene_inputs", "same_file",
+           "empty_objects"]
 
 _GL_WRAP = {"repeat": 10497, "clamp": 33071, "mirror": 33648, "border": 33071}
 
@@ -79,7 +85,9 @@ def camera_conventions(cam) -> dict:
     return d
 
 
-def _gltf(scene, tex_names) -> dict:
+def _gltf(scene, objects, stems) -> dict:
+    """glTF 2.0 of ``objects`` ((index, object) pairs, each with triangles: the schema forbids an
+    accessor of count 0), their textures by ``stems`` (name -> file name stem)."""
     cam = scene.camera
     blobs, views, accessors, meshes, nodes = [], [], [], [], []
     offset = 0
@@ -96,15 +104,15 @@ def _gltf(scene, tex_names) -> dict:
         offset += len(data) + (-len(data) % 4)
         return len(accessors) - 1
 
-    names = list(tex_names)
-    for k, obj in enumerate(scene.objects):
+    names = list(stems)
+    for k, obj in objects:
         m = obj.mesh
         ip = add(m.positions.astype(np.float32), 34962, "VEC3")
         it = add(m.uv.astype(np.float32), 34962, "VEC2")
         ii = add(m.triangles.astype(np.uint32).ravel(), 34963, "SCALAR", 5125)
         meshes.append({"name": f"object{k}", "primitives": [{"attributes": {"POSITION": ip, "TEXCOORD_0": it}, "indices": ii,
                                                             "material": names.index(obj.texture)}]})
-        nodes.append({"name": f"object{k}", "mesh": k})
+        nodes.append({"name": f"object{k}", "mesh": len(meshes) - 1})
     basis = np.eye(4)
     basis[:3, 0], basis[:3, 1], basis[:3, 2], basis[:3, 3] = cam.right, cam.true_up, -cam.forward, cam.position
     camera = ({"type": "perspective", "perspective": {"yfov": math.radians(cam.fov_y), "aspectRatio": cam.width / cam.height,
@@ -118,7 +126,7 @@ def _gltf(scene, tex_names) -> dict:
             "scene": 0, "scenes": [{"nodes": list(range(len(nodes)))}], "nodes": nodes, "meshes": meshes, "cameras": [camera],
             "buffers": [{"byteLength": len(blob), "uri": "data:application/octet-stream;base64," + base64.b64encode(blob).decode()}],
             "bufferViews": views, "accessors": accessors,
-            "images": [{"uri": f"textures/{n}.png"} for n in names],
+            "images": [{"uri": f"textures/{stems[n]}.png"} for n in names],
             "samplers": [{"magFilter": 9729, "minFilter": 9987, "wrapS": _GL_WRAP[t.wrap], "wrapT": _GL_WRAP[t.wrap]} for t in textures],
             "textures": [{"source": i, "sampler": i} for i in range(len(names))],
             "materials": [{"name": n, "pbrMetallicRoughness": {"baseColorTexture": {"index": i}, "metallicFactor": 0.0, "roughnessFactor": 1.0},
@@ -127,51 +135,164 @@ def _gltf(scene, tex_names) -> dict:
             "extras": {"conventions": "see camera.json; the frame's value is the texture itself (an unlit surface)"}}
 
 
-def _obj(scene, tex_names) -> tuple[str, str]:
+def _obj(objects, stems) -> tuple[str, str]:
+    """mesh.obj and mesh.mtl of ``objects`` ((index, object) pairs), materials named by ``stems``."""
     lines = ["# aliasing export: world positions; vt = (u, 1 - v) (OBJ's v = 0 is the image's bottom row); see camera.json",
              "mtllib mesh.mtl"]
     base = 1
-    for k, obj in enumerate(scene.objects):
+    for k, obj in objects:
         m = obj.mesh
         lines.append(f"o object{k}")
         lines += [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in m.positions]
         lines += [f"vt {u:.9g} {1.0 - v:.9g}" for u, v in m.uv]
-        lines.append(f"usemtl {obj.texture}")
+        lines.append(f"usemtl {stems[obj.texture]}")
         lines += [f"f {a + base}/{a + base} {b + base}/{b + base} {c + base}/{c + base}" for a, b, c in m.triangles]
         base += len(m.positions)
-    mtl = [f"newmtl {n}\nKd 1 1 1\nKe 1 1 1\nmap_Kd textures/{n}.png\nmap_Ke textures/{n}.png" for n in tex_names]
+    mtl = [f"newmtl {n}\nKd 1 1 1\nKe 1 1 1\nmap_Kd textures/{n}.png\nmap_Ke textures/{n}.png" for n in stems.values()]
     return "\n".join(lines) + "\n", "\n\n".join(mtl) + "\n"
 
 
-def export_scene(scene, out_dir) -> list[Path]:
-    """Write ``scene`` for another renderer into ``out_dir`` (created); returns the files written."""
+_RESERVED = {"con", "prn", "aux", "nul", *(f"com{i}" for i in range(1, 10)), *(f"lpt{i}" for i in range(1, 10))}
+_MAX_STEM = 64
+
+
+def texture_file_names(names) -> dict:
+    """Texture name -> a file name stem safe in any folder: letters, digits, ``_`` and ``-`` kept,
+    every other character (``/``, ``..``, NUL, spaces, dots) ``_``; empty -> ``texture``; at most
+    64 characters (a longer one ends in a digest of the name); names that would collide (ignoring
+    case, as some file systems do) or are device names on Windows get a suffix. A name already
+    safe is its own stem. Why: a texture's name is a scene's key, not a path, and must never
+    steer a write out of the export's folder (``../../x``, ``/abs``)."""
+    import hashlib
+    import re
+
+    out, used = {}, set()
+    for name in names:
+        stem = re.sub(r"[^A-Za-z0-9_-]", "_", name) or "texture"
+        if len(stem) > _MAX_STEM:
+            stem = stem[:_MAX_STEM - 9] + "-" + hashlib.sha1(name.encode("utf-8", "surrogatepass")).hexdigest()[:8]
+        if stem.lower() in _RESERVED:
+            stem += "_"
+        base, k = stem, 2
+        while stem.lower() in used:
+            stem, k = f"{base}-{k}", k + 1
+        used.add(stem.lower())
+        out[name] = stem
+    return out
+
+
+def scene_inputs(scene_path) -> list[Path]:
+    """The files a scene file reads: itself, its file textures' and mesh files' paths (resolved
+    as the parser does), so that no output overwrites one. Unreadable scene text: itself only."""
+    import tomllib
+
+    p = Path(scene_path)
+    found = [p]
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return found
+    tables = [data.get("texture")] + list((data.get("textures") or {}).values() if isinstance(data.get("textures"), dict) else [])
+    objs = data.get("objects") if isinstance(data.get("objects"), list) else []
+    for t in tables + objs:
+        if isinstance(t, dict) and isinstance(t.get("path"), str) and t["path"]:
+            q = Path(t["path"])
+            found.append(q if q.is_absolute() else p.parent / q)
+    return found
+
+
+def same_file(a, b) -> bool:
+    """Whether paths ``a`` and ``b`` name one file (resolved; hard links too, where both exist)."""
+    a, b = Path(a), Path(b)
+    try:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+    except (OSError, ValueError):
+        return False
+
+
+def empty_objects(scene) -> list[int]:
+    """Indices of the objects without triangles, which `export_scene` leaves out."""
+    return [k for k, o in enumerate(scene.objects) if o.mesh.n_triangles == 0]
+
+
+def export_scene(scene, out_dir, *, inputs=None) -> list[Path]:
+    """Write ``scene`` for another renderer into ``out_dir`` (created); returns the files written.
+
+    All or nothing: the files are made in a temporary folder (beside ``out_dir``, or inside it
+    when it exists) and moved into place only once all are written, so a failure leaves
+    ``out_dir`` as it was. Every file lies inside ``out_dir``: textures are named by
+    `texture_file_names` (camera.json maps each texture's name to its files), and a ``textures``
+    symlink leading elsewhere is refused. An output that would replace one of ``inputs`` (by
+    default `scene_inputs` of the scene's file) is refused. Objects without triangles are left
+    out (glTF forbids empty accessors; they draw nothing); a scene with none left is refused.
+    """
+    import shutil
+    import tempfile
+
+    from aliasing.atomic import atomic_dir
     from aliasing.texture import write_image
 
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise OutputError(f"-o/--output {str(out)!r} is a file; give a folder to write the scene into")
+    objects = [(k, o) for k, o in enumerate(scene.objects) if o.mesh.n_triangles > 0]
+    if not objects:
+        raise OutputError(f"{scene.source}: no object has triangles, so there is nothing to export; give the objects faces")
+    stems = texture_file_names(dict.fromkeys(o.texture for _, o in objects))
+    rel = [Path("textures") / f"{s}.{ext}" for s in stems.values() for ext in ("exr", "png")]
+    rel += [Path(n) for n in ("mesh.obj", "mesh.mtl", "scene.gltf", "camera.json")]
+    if inputs is None:
+        inputs = scene_inputs(scene.source) if Path(scene.source).is_file() else []
+    for r in rel:
+        for i in inputs:
+            if same_file(out / r, i):
+                raise OutputError(f"-o/--output {str(out)!r}: writing {str(out / r)!r} would replace the input {str(i)!r}; "
+                                  f"choose another output folder")
+    if (out / "textures").is_symlink() or ((out / "textures").exists() and not (out / "textures").is_dir()):
+        raise OutputError(f"-o/--output {str(out)!r}: its 'textures' is a link or a file, not a folder of its own; "
+                          f"remove it or choose another output folder")
     try:
-        (out / "textures").mkdir(parents=True, exist_ok=True)
+        out.parent.mkdir(parents=True, exist_ok=True)
     except OSError as e:
-        raise OutputError(f"cannot create the folder {str(out)!r} ({e.strerror}); choose another -o/--output") from None
-    names = list(dict.fromkeys(o.texture for o in scene.objects))
-    written = []
-    for n in names:
-        t = scene.textures[n]
-        for ext in ("exr", "png"):
-            written.append(write_image(out / "textures" / f"{n}.{ext}", t.linear))
-    obj, mtl = _obj(scene, names)
-    files = {"mesh.obj": obj, "mesh.mtl": mtl, "scene.gltf": json.dumps(_gltf(scene, names), indent=1)}
-    cam = camera_conventions(scene.camera)
-    cam["textures"] = {n: {"width": scene.textures[n].width, "height": scene.textures[n].height, "wrap": scene.textures[n].wrap,
-                           "encoding_of_the_source": scene.textures[n].encoding, "exr": f"textures/{n}.exr", "png": f"textures/{n}.png"}
-                       for n in names}
-    cam["background"] = list(map(float, scene.render.background))
-    files["camera.json"] = json.dumps(cam, indent=1)
-    for name, text in files.items():
-        write_atomic(out / name, text)
-        written.append(out / name)
-    return written
+        raise OutputError(f"cannot create the folder {str(out.parent)!r} ({e.strerror}); choose another -o/--output") from None
+
+    def fill(stage: Path):
+        (stage / "textures").mkdir()
+        for n, s in stems.items():
+            for ext in ("exr", "png"):
+                write_image(stage / "textures" / f"{s}.{ext}", scene.textures[n].linear)
+        obj, mtl = _obj(objects, stems)
+        files = {"mesh.obj": obj, "mesh.mtl": mtl, "scene.gltf": json.dumps(_gltf(scene, objects, stems), indent=1)}
+        cam = camera_conventions(scene.camera)
+        cam["textures"] = {n: {"width": scene.textures[n].width, "height": scene.textures[n].height, "wrap": scene.textures[n].wrap,
+                               "encoding_of_the_source": scene.textures[n].encoding, "exr": f"textures/{s}.exr", "png": f"textures/{s}.png"}
+                           for n, s in stems.items()}
+        cam["background"] = list(map(float, scene.render.background))
+        if len(objects) < len(scene.objects):
+            cam["left_out"] = {f"objects[{k}]": "no triangles (glTF forbids empty accessors; it draws nothing)"
+                               for k in empty_objects(scene)}
+        files["camera.json"] = json.dumps(cam, indent=1)
+        for name, text in files.items():
+            write_atomic(stage / name, text)
+
+    if not out.exists():
+        with atomic_dir(out) as stage:
+            fill(stage)
+    else:
+        try:
+            stage = Path(tempfile.mkdtemp(prefix=".export.", dir=str(out)))
+        except OSError as e:
+            raise OutputError(f"cannot write into {str(out)!r} ({e.strerror}); choose another -o/--output") from None
+        try:
+            fill(stage)
+            (out / "textures").mkdir(exist_ok=True)
+            for r in rel:  # renames within one folder: each file atomic, none can fail for space
+                os.replace(stage / r, out / r)
+        finally:
+            shutil.rmtree(stage, ignore_errors=True)
+    return [out / r for r in rel]
 
 
 @dataclass(frozen=True)
@@ -202,30 +323,45 @@ def _read_frame(path) -> tuple[np.ndarray, np.ndarray | None]:
 
 def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True, pixel_sets=()) -> Score:
     """Every single-frame metric of ``frame`` (a path, or an (H, W, 3) linear array) against the
-    exact reference of ``scene``; the frame must line up with the scene (AlignmentError if not).
-    The metrics are taken as a study takes them (`aliasing.metrics.measure`), over the default pixel
-    set (interior) and, suffixed, any of ``pixel_sets``."""
+    exact reference of ``scene``; the frame must line up with the scene (AlignmentError if not:
+    `aliasing.render.check_peer_frame`, with the scene's absolute ceiling). The metrics are taken
+    as a study takes them (`aliasing.metrics.measure`), over the default pixel set (interior) and,
+    suffixed, any of ``pixel_sets``. ``check=False`` scores a frame that fails the alignment check
+    (its verdict kept in ``Score.alignment``), but never one of another size, one that is not a
+    numeric (H, W, C) image, or one holding NaN or inf (AlignmentError naming them): no metric
+    of those means anything."""
+    from aliasing.errors import AlignmentError
     from aliasing.metrics import METRICS, measure
     from aliasing.plan import make_plan
     from aliasing.render import check_peer_frame, render
-    from aliasing.alignment import diagnose
 
     if isinstance(frame, (str, Path)):
         image, cov = _read_frame(frame)
         what = f"the frame {str(frame)!r}"
     else:
-        image, cov, what = np.asarray(frame, dtype=np.float64), None, "the frame"
+        image, cov, what = np.asarray(frame), None, "the frame"
+        if image.dtype.kind not in "uif" or image.ndim not in (2, 3) or (image.ndim == 3 and not 1 <= image.shape[2] <= 4):
+            raise AlignmentError(f"{what} must be a numeric (H, W) or (H, W, C) image with C in 1..4, got dtype {image.dtype} "
+                                 f"and shape {image.shape}")
+        image = image.astype(np.float64)
+        if image.ndim == 2:
+            image = image[:, :, None]
+        if image.shape[2] < 3:
+            image = np.repeat(image[:, :, :1], 3, axis=2)
     coverage = cov if coverage is None else coverage
+    cam = scene.camera
+    if image.shape[:2] != (cam.height, cam.width):  # (even with check=False: the metrics compare pixel by pixel)
+        from aliasing.alignment import diagnose
+
+        a = diagnose(image, np.zeros((cam.height, cam.width, 3)), np.zeros((cam.height, cam.width), bool))
+        raise AlignmentError(f"{what} cannot be scored: {a.message}")
     names = [m for m, d in METRICS.items() if not d.needs_motion and m != "uv_error"] if metrics is None else list(metrics)
     plan = make_plan(scene, filter_name=PLAIN_FILTER, diagnostics=True, metrics=names)  # the Jacobian, for the masks
     ref = render(scene, filter_name="reference", plan=plan)
     frags = ref.fragments
-    if check:
-        alignment = check_peer_frame(scene, frags, image, coverage, what)
-    else:
-        from aliasing.render import own_bilinear
-
-        alignment = diagnose(image, own_bilinear(scene, frags), frags.mask, coverage=coverage)
+    alignment = check_peer_frame(scene, frags, image, coverage, what, check=check)
+    if alignment.verdict == "non-finite":  # (check=False: still refused, before any metric)
+        raise AlignmentError(f"{what} {alignment.message}")
     # the study's own measurement (aliasing.metrics.measure: the registry, the pixel sets, the
     # under-sampled rule), with each pixel's pattern cells taken from the texture of its object
     ids = frags.object_id

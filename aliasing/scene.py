@@ -354,7 +354,7 @@ def _object(ctx: _Ctx, k: int, t: dict, camera: Camera, textures: dict, base: Pa
                     if not isinstance(t.get("path"), str):
                         ctx.fail(f"{where}.path", "is required: an OBJ, PLY or STL mesh file")
                     path = Path(t["path"]) if Path(t["path"]).is_absolute() else base / t["path"]
-                    mesh = mappings.load_mesh(path)
+                    mesh = mappings.load_mesh(path, need_uv="proxy" not in t)  # its own uv, unless a proxy gives them
                 else:
                     pos = ctx.matrix(t, "positions", where, 3)
                     uv = ctx.matrix(t, "uvs", where, 2, bound=limits.MAX_UV) if "uvs" in t or "proxy" not in t else np.zeros((len(pos), 2))

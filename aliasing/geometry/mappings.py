@@ -23,6 +23,7 @@ References
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -139,7 +140,7 @@ def cube(n: int = 8, size: float = 2.0) -> Mesh:
     pos, uv, tris = [], [], []
     k = np.linspace(-1.0, 1.0, n + 1)
     ss, tt = np.meshgrid(k, k, indexing="xy")
-    for name, ((col, row), nrm, du, dv) in CUBE_FACES.items():
+    for _name, ((col, row), nrm, du, dv) in CUBE_FACES.items():
         p = np.asarray(nrm, float) + ss.ravel()[:, None] * np.asarray(du, float) + tt.ravel()[:, None] * np.asarray(dv, float)
         base = sum(len(x) for x in pos)
         pos.append(p * size / 2)
@@ -329,24 +330,40 @@ def _cut_seams(positions, uv, tris, proxy, q, radius, p, method) -> Mesh:
     return Mesh(np.concatenate([p, p[src]]), np.concatenate([uv, uniq[:, 1:]]), tris)
 
 
-def load_mesh(path) -> Mesh:
-    """Read a triangle mesh (OBJ, PLY, STL, ... through meshio); uv from the file when it has them
-    (OBJ ``vt``), else zeros (assign them with a mapping or a proxy)."""
+def load_mesh(path, *, need_uv: bool | None = None) -> Mesh:
+    """Read a triangle mesh: OBJ through the project's reader (`aliasing.geometry.obj`: v/vt
+    indices, seams, polygons, OBJ's bottom-up v turned to ours), PLY, STL, ... through meshio
+    (triangles and quads, no uv: zeros). ``need_uv`` True: a mesh without texture coordinates
+    on every corner is refused (nothing else will assign them); False: a proxy will, zeros are
+    fine; None: as False, but an OBJ with vt on some faces only is refused.
+    A folder, a missing or empty file and a file without faces are refused, naming the path."""
+    p = Path(path)
+    if p.is_dir():
+        raise GeometryError(f"mesh file {str(p)!r} is a folder, not a mesh file (an empty path = \"\" names the scene's own folder); "
+                            f"give the path of an OBJ, PLY or STL file")
+    if not p.is_file():
+        raise GeometryError(f"cannot read mesh file {str(p)!r}: it does not exist; check the path "
+                            f"(a relative path is relative to the scene file's folder)")
+    if p.stat().st_size == 0:
+        raise GeometryError(f"mesh file {str(p)!r} is empty; give an OBJ, PLY or STL file with faces")
+    if p.suffix.lower() == ".obj":
+        from aliasing.geometry.obj import read_obj
+
+        return read_obj(p, need_uv=need_uv)
     import meshio
 
     try:
-        m = meshio.read(str(path))
+        m = meshio.read(str(p))
     except Exception as e:  # meshio raises many types for unreadable files
-        raise GeometryError(f"cannot read mesh file {str(path)!r}: {e}") from None
+        raise GeometryError(f"cannot read mesh file {str(p)!r}: {' '.join(str(e).split()) or type(e).__name__}") from None
     tris = [c.data for c in m.cells if c.type == "triangle"]
     quads = [c.data for c in m.cells if c.type == "quad"]
     for q in quads:
         tris.append(np.concatenate([q[:, [0, 1, 2]], q[:, [0, 2, 3]]]))
-    if not tris:
-        raise GeometryError(f"mesh file {str(path)!r} has no triangles or quads")
-    uv = None
-    for key in ("obj:vt", "vt", "uv", "texcoords"):
-        if key in m.point_data and np.asarray(m.point_data[key]).shape[1:] in ((2,), (3,)):
-            uv = np.asarray(m.point_data[key], float)[:, :2]
+    if not tris or not sum(len(t) for t in tris):
+        raise GeometryError(f"mesh file {str(p)!r} has no triangles or quads: nothing to draw; give a mesh with faces")
+    if need_uv:
+        raise GeometryError(f"mesh file {str(p)!r}: texture coordinates are read from OBJ files only (vt), and this object has "
+                            f"no proxy to assign them; add proxy = \"cylinder\", \"sphere\" or \"cube\", or give an OBJ with vt")
     pos = np.asarray(m.points, float)[:, :3]
-    return Mesh(pos, uv if uv is not None else np.zeros((len(pos), 2)), np.concatenate(tris))
+    return Mesh(pos, np.zeros((len(pos), 2)), np.concatenate(tris))
