@@ -25,19 +25,48 @@ covered pixels two pixels or more from a silhouette. A hypothesis other than "al
 verdict only where it explains the frame at least twice as well (``RATIO``) and "aligned" is off
 by more than ``FLOOR`` (frames that agree that closely are aligned whatever else fits): a
 symmetric scene, where the mirror fits as well, stays "aligned". Coverage, where the frame has it,
-must agree with ours except within one pixel of a silhouette (``COVERAGE``).
+must agree with ours except within one pixel of a silhouette (``COVERAGE``). Square frames are
+also tried transposed, and any frame as 8-bit code values (0..255, linear or sRGB) read as light.
+
+Before any comparison, a frame holding NaN or inf pixels is refused, with their count: no metric
+of it would mean anything (the mean difference itself would be NaN and pass every rule).
+
+The ceiling. The rules above are relative: a frame of another scene (another obliquity, rotation,
+field of view), a black one or a transposed one fits no hypothesis better than "aligned" and would
+pass. So "aligned" also needs the difference below an absolute ceiling derived from the scene
+(`ceiling`). A frame of this scene is some filter's picture of it; filters range from no
+prefilter at all (point sampling: the most aliased) to more blur than any renderer's default
+(trilinear one level coarser, a box twice the footprint's major axis: ``lod_bias = +1``). We render
+those two brackets ourselves and take their differences from our bilinear frame, D_point and
+D_blur (same blur, same pixels). A renderer's frame differs from ours by its aliasing (at most
+about point's, whose samples land anywhere in the footprint) or its blur (at most about the
+over-blurred bracket's). Measured (48 x 48 frames of 30 scenes: the checker and four photographs,
+obliquities 0-89, rotations, distances; 26 methods: ours, gl:, oiio: with bicubic, mitsuba: spp1
+to spp64), every right frame stayed within 1.76x the larger bracket (gl:aniso4 on the text
+photograph at 85 degrees; mitsuba:spp1's noise 1.54x), so a factor of 2 with
+
+    ceiling = CEILING_FACTOR * max(D_point, D_blur) + FLOOR + contrast / 255,
+
+with ``contrast`` the largest range of the scene's texels (and border colour) over a channel, so
+that an 8-bit frame's rounding (half a code, at most about 1/255 of the range once decoded) and a
+constant texture (both brackets 0) never refuse a right frame. Without brackets (a caller that has
+none) the ceiling is the contrast itself plus FLOOR: no two frames of the scene, each within the
+range of its texels, differ by more. A frame beyond the ceiling is "constant" where it shows one
+value over the compared pixels (a renderer that drew no texture: a black frame), else "another
+scene".
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from aliasing.errors import AlignmentError
-from aliasing.texture.colour_space import encode
+from aliasing.texture.colour_space import decode, encode
 
-__all__ = ["Alignment", "diagnose", "check_aligned", "RATIO", "FLOOR", "COVERAGE"]
+__all__ = ["Alignment", "diagnose", "check_aligned", "ceiling", "RATIO", "FLOOR", "COVERAGE", "CEILING_FACTOR"]
 
 #: how much better a mismatch must explain the frame than "aligned" to be the verdict
 RATIO = 0.5
@@ -45,6 +74,8 @@ RATIO = 0.5
 FLOOR = 2e-3
 #: least fraction of pixels off the silhouettes' one-pixel band whose coverage agrees
 COVERAGE = 0.995
+#: how far past the larger of our two bracketing frames' differences a frame of the scene may be (`ceiling`)
+CEILING_FACTOR = 2.0
 
 FIXES = {
     "mirrored left-right": "the camera's x axis is reversed (a left-handed camera?): x runs to the right, y up, z forward",
@@ -52,6 +83,10 @@ FIXES = {
     "texture v flipped": "v runs from the bottom of the texture: v = 0 is texture row 0, the top (do not flip t = 1 - v)",
     "texture u flipped": "u is reversed: u = 0 is texture column 0, the left edge",
     "sRGB-encoded": "the frame holds display-encoded values: write linear light (EXR), or decode it before scoring",
+    "transposed": "rows and columns are swapped: store the frame as H rows of W pixels, row 0 at the top (not W x H)",
+    "8-bit values (0..255)": "the frame holds 8-bit code values read as linear light: divide by 255, or write float linear light (EXR)",
+    "8-bit sRGB values (0..255)": "the frame holds 8-bit sRGB code values read as linear light: divide by 255 and decode sRGB, "
+                                  "or write float linear light (EXR)",
 }
 
 
@@ -118,16 +153,42 @@ def _coverage_verdict(coverage, mask) -> tuple[float, str]:
     if agree >= COVERAGE:
         return agree, ""
     tests = {"mirrored left-right": coverage[:, ::-1], "upside down": coverage[::-1]}
+    if coverage.shape[0] == coverage.shape[1]:
+        tests["transposed"] = coverage.T
     for what, c in tests.items():
         if np.mean(c[off] == mask[off]) >= COVERAGE:
             return agree, what
     return agree, "coverage"
 
 
-def diagnose(image, ours, mask, *, coverage=None, variants=None) -> Alignment:
+def ceiling(brackets: dict, contrast: float | None) -> float:
+    """The largest mean difference (after the blur, on the compared pixels) a frame of the scene
+    may have from our bilinear frame: ``CEILING_FACTOR * max(brackets) + FLOOR + contrast / 255``,
+    ``brackets`` {name: that difference of our own bracketing frame} (the module docstring's
+    D_point and D_blur); without brackets ``contrast + FLOOR``; inf with neither."""
+    if brackets:
+        return CEILING_FACTOR * max(brackets.values()) + FLOOR + (contrast or 0.0) / 255.0
+    return math.inf if contrast is None else float(contrast) + FLOOR
+
+
+def _non_finite(img) -> Alignment | None:
+    bad = ~np.isfinite(img).all(axis=2)
+    n = int(bad.sum())
+    if not n:
+        return None
+    r, c = (int(x) for x in np.argwhere(bad)[0])
+    return Alignment("non-finite", message=f"holds NaN or inf in {n} of its {bad.size} pixels (the first at column {c}, row {r}): "
+                                          f"every pixel must be finite, no metric of such a frame means anything (check the "
+                                          f"renderer's output for a division by zero or an unwritten buffer)")
+
+
+def diagnose(image, ours, mask, *, coverage=None, variants=None, brackets=None, contrast=None) -> Alignment:
     """The likely alignment of ``image`` (H, W, >=3) with ``ours`` (our bilinear frame of the
     scene, (H, W, 3)) on ``mask`` (our coverage). ``coverage``: the pixels the frame covers, if
-    known; ``variants``: {hypothesis: our frame of a variant scene} (e.g. "texture v flipped")."""
+    known; ``variants``: {hypothesis: our frame of a variant scene} (e.g. "texture v flipped");
+    ``brackets``: {name: our frame of the scene by a bracketing filter} and ``contrast`` (the
+    scene's largest texel range over a channel), for the absolute ceiling (`ceiling`). A frame
+    holding NaN or inf is "non-finite" before anything else is compared."""
     image = np.asarray(image, dtype=np.float64)
     mask = np.asarray(mask, bool)
     if image.ndim == 2:
@@ -139,6 +200,9 @@ def diagnose(image, ours, mask, *, coverage=None, variants=None) -> Alignment:
         return Alignment("wrong size", message=f"the frame is {got_w}x{got_h} but the scene's camera renders {w}x{h}{extra}; "
                                                f"render at camera.resolution = [{w}, {h}]")
     img = image[:, :, :3] if image.shape[2] >= 3 else np.repeat(image[:, :, :1], 3, axis=2)
+    bad = _non_finite(image)
+    if bad is not None:
+        return bad
     agree, cov_what = (float("nan"), "") if coverage is None else _coverage_verdict(np.asarray(coverage, bool), mask)
     if cov_what:
         msg = (f"its coverage is {cov_what}: " + FIXES[cov_what]) if cov_what in FIXES else (
@@ -154,22 +218,49 @@ def diagnose(image, ours, mask, *, coverage=None, variants=None) -> Alignment:
         hyps[f"shifted half a pixel {what}"] = _shift(img, dx, dy)
     for dx, dy, what in ((1, 0, "right"), (-1, 0, "left"), (0, 1, "down"), (0, -1, "up")):
         hyps[f"shifted one pixel {what}"] = _shift(img, dx, dy)
+    if img.shape[0] == img.shape[1]:
+        hyps["transposed"] = img.transpose(1, 0, 2)
+    if np.max(img[inner]) > 2.0 * max(float(np.max(ours[inner])), 1.0 / 255):  # values past the scene's: 8-bit codes?
+        hyps["8-bit values (0..255)"] = img / 255.0
+        hyps["8-bit sRGB values (0..255)"] = decode(np.clip(img / 255.0, 0.0, 1.0), "srgb")
     errors = {k: float(np.mean(np.abs(_blur(v) - ob)[inner])) for k, v in hyps.items()}
     errors["sRGB-encoded"] = float(np.mean(np.abs(_blur(img) - _blur(encode(np.clip(ours, 0, None), "srgb")))[inner]))
     for k, v in (variants or {}).items():
         errors[k] = float(np.mean(np.abs(_blur(img) - _blur(np.asarray(v, float)))[inner]))
+    spread = {k: float(np.mean(np.abs(_blur(np.asarray(v, float)) - ob)[inner])) for k, v in (brackets or {}).items()}
+    top = ceiling(spread, contrast)
     best = min(errors, key=errors.get)
     base = errors["aligned"]
-    if best != "aligned" and base > FLOOR and errors[best] < RATIO * base:
+    n = int(inner.sum())
+    if best != "aligned" and base > FLOOR and errors[best] < RATIO * base and errors[best] <= top:
         fix = FIXES.get(best, "pixel centres are at (c + 1/2, r + 1/2), the frame's column c = W/2 + x', row r = H/2 - y'")
-        return Alignment(best, errors, agree, int(inner.sum()),
-                         f"it looks {best} (mean difference {errors[best]:.4f} that way against {base:.4f} as given): {fix}")
-    return Alignment("aligned", errors, agree, int(inner.sum()), f"aligned (mean difference {base:.4f} from our bilinear frame)")
+        return Alignment(best, errors, agree, n, f"it looks {best} (mean difference {errors[best]:.4f} that way against {base:.4f} as given): {fix}")
+    if base > top:
+        why = (f"its mean difference from our bilinear frame is {base:.4f}, above the {top:.4f} any frame of this scene can have "
+               + (f"({CEILING_FACTOR:g} x the larger of our point-sampled and over-blurred frames' differences, {max(spread.values()):.4f}, "
+                  f"plus rounding)"
+                  if spread else "(the texels' contrast)"))
+        shown = img[inner]
+
+        def flat(a):
+            return float(np.max(np.ptp(a, axis=0))) <= 1e-6 * max(1.0, float(np.max(np.abs(a))))
+
+        if flat(shown) and not flat(ours[inner]):
+            return Alignment("constant", errors, agree, n, f"it is one constant colour {tuple(round(float(x), 4) for x in shown[0])} where "
+                                                           f"the scene shows its texture ({why}): the renderer drew no texture (could it "
+                                                           f"not use it: too large, an unsupported format?)")
+        return Alignment("another scene", errors, agree, n, f"it matches no frame of this scene: {why}; is it a frame of another scene "
+                                                            f"(camera, field of view, an object's distance, obliquity or rotation) or of "
+                                                            f"another texture?")
+    return Alignment("aligned", errors, agree, n, f"aligned (mean difference {base:.4f} from our bilinear frame)")
 
 
-def check_aligned(image, ours, mask, *, coverage=None, variants=None, what: str = "the frame") -> Alignment:
+def check_aligned(image, ours, mask, *, coverage=None, variants=None, brackets=None, contrast=None,
+                  what: str = "the frame") -> Alignment:
     """`diagnose`, raising `AlignmentError` ("<what> does not line up with the scene: ...") unless aligned."""
-    a = diagnose(image, ours, mask, coverage=coverage, variants=variants)
+    a = diagnose(image, ours, mask, coverage=coverage, variants=variants, brackets=brackets, contrast=contrast)
+    if a.verdict == "non-finite":
+        raise AlignmentError(f"{what} {a.message}")
     if not a.aligned:
         raise AlignmentError(f"{what} does not line up with the scene: {a.message}")
     return a

@@ -8,7 +8,10 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from aliasing.errors import FilterError
 from aliasing.filters import PLAIN_FILTER, FilterOptions, get_descriptor
+from aliasing.filters.registry import origin
+from aliasing.limits import MAX_COLOUR
 from aliasing.footprint import global_triangles
 from aliasing.frame import Frame
 from aliasing.methods import check_method, check_options, method_names, parse_method, parse_options, require_method
@@ -17,7 +20,67 @@ from aliasing.raster.derivatives import quad_jacobian
 from aliasing.raster.fragments import allocator, fill_and_index, fill_uncovered, gather_rows, scatter_rows
 from aliasing.raster.projective import object_offsets, projective_maps
 
-__all__ = ["Frame", "render", "shade", "method_names", "check_method", "own_bilinear", "check_peer_frame"]
+__all__ = ["Frame", "render", "shade", "method_names", "check_method", "own_bilinear", "check_peer_frame", "check_fragments",
+           "bracket_frames", "scene_contrast"]
+
+#: The colour counts a filter's ``sample`` may return besides its texture's own (grey, RGB, RGBA):
+#: `aliasing.raster.fragments.scatter_rows` repeats grey into RGB and drops alpha.
+COLOUR_CHANNELS = (1, 3, 4)
+
+
+def _plugin(desc) -> str:
+    return f"filter {desc.name!r} (from {desc.module or 'an unnamed module'})"
+
+
+def _call_plugin(desc, what: str, fn, *args, **kw):
+    """``fn(*args, **kw)``, a plug-in's exception as one FilterError naming the filter and module
+    (a traceback from inside a user's module names neither, nor what the renderer was doing)."""
+    try:
+        return fn(*args, **kw)
+    except MemoryError:
+        raise
+    except Exception as e:
+        raise FilterError(f"{_plugin(desc)} raised {type(e).__name__} in its {what}: {' '.join(str(e).split()) or '(no message)'}") from e
+
+
+def _check_colours(desc, colours, n: int, channels: int) -> np.ndarray:
+    """A plug-in's ``sample`` output, checked before the scatter reads it: an np.ndarray (n, C),
+    C in `COLOUR_CHANNELS` or the texture's ``channels``, float32 or float64, every value finite
+    and within +-`MAX_COLOUR` (checked in float64: 1e39 would be inf once a frame is float32).
+    The scatter has no bounds check (N-1 rows read a pixel past the array), numba's typing errors
+    name neither the filter nor the contract, and NaN would end as NaN metrics with no note."""
+    want = f"return an np.ndarray of shape ({n}, C) (one row per pixel, C in 1, 3, 4), dtype float32 or float64"
+    if not isinstance(colours, np.ndarray):
+        raise FilterError(f"{_plugin(desc)}: sample returned {type(colours).__name__}, not an array; {want}")
+    if colours.dtype not in (np.float32, np.float64):
+        raise FilterError(f"{_plugin(desc)}: sample returned dtype {colours.dtype}; {want} (convert with .astype(np.float64))")
+    if colours.ndim != 2 or colours.shape[0] != n or colours.shape[1] not in COLOUR_CHANNELS + (channels,):
+        raise FilterError(f"{_plugin(desc)}: sample returned shape {colours.shape} for {n} pixels; {want}")
+    _check_values(desc, "sample returned", colours)
+    return colours
+
+
+def _check_values(desc, what: str, values) -> None:
+    if not values.size:
+        return
+    hi, lo = float(values.max()), float(values.min())
+    if not (hi == hi and lo == lo) or max(hi, -lo) > MAX_COLOUR:  # NaN fails both comparisons
+        bad = ~(np.abs(values.astype(np.float64)) <= MAX_COLOUR)
+        rows = int(bad.reshape(len(values), -1).any(axis=1).sum())
+        raise FilterError(f"{_plugin(desc)}: {what} NaN, inf or values beyond +-{MAX_COLOUR:g} at {rows} of {len(values)} pixels; "
+                          f"return finite linear-light colours")
+
+
+def _check_diagnostics(desc, diagnostics, n: int) -> None:
+    """Every diagnostic a plug-in declares, filled with one value per pixel (the study, the report's
+    maps and the views read them by key)."""
+    for key in desc.diagnostics:
+        if key not in diagnostics:
+            raise FilterError(f"{_plugin(desc)} declares the diagnostic {key!r} but did not fill it; set diagnostics[{key!r}] "
+                              f"to one value per pixel ({n}) in its sample, or drop it from the descriptor's diagnostics")
+        if np.shape(diagnostics[key]) != (n,):
+            raise FilterError(f"{_plugin(desc)}: diagnostics[{key!r}] has shape {np.shape(diagnostics[key])} for {n} pixels; "
+                              f"fill it with one value per pixel, shape ({n},)")
 
 
 def shade(fragments: Fragments, textures: list, filter_name: str, options, background, *, meshes=None, camera=None,
@@ -31,8 +94,14 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
     footprint filter's per-pixel diagnostics in covered-pixel order (one object's; the last one's
     when there are several). ``buffers``: write the image into this reused memory
     (`aliasing.raster.FrameBuffers`; the next frame made with it overwrites it).
+
+    A plug-in filter (`aliasing.filters.registry.origin` not "builtin") is checked where its
+    output enters the frame: its exceptions become one FilterError naming it, its colours must be
+    (N, C) float arrays of finite values, its declared diagnostics filled (`_check_colours`,
+    `_check_diagnostics`); the built-in filters are trusted (no per-frame cost).
     """
     desc = get_descriptor(filter_name)
+    plugin = origin(desc.name) != "builtin"
     options = (options or FilterOptions()).for_filter(desc)  # its own options' defaults where unset
     h, w = fragments.shape
     get = allocator(buffers)
@@ -50,8 +119,15 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         if not len(idx):
             continue
         # the filter's fused pass where it has one and it applies; else gather -> sample -> scatter
-        if desc.shade is not None and desc.shade(tex, fragments, idx, image, options, diagnostics):
-            continue
+        if desc.shade is not None:
+            if not plugin:
+                if desc.shade(tex, fragments, idx, image, options, diagnostics):
+                    continue
+            elif _call_plugin(desc, "shade pass", desc.shade, tex, fragments, idx, image, options, diagnostics):
+                _check_values(desc, "its shade pass wrote", image.reshape(-1, image.shape[2])[idx])
+                if diagnostics is not None:
+                    _check_diagnostics(desc, diagnostics, len(idx))
+                continue
         if not desc.footprint:  # it declares it reads no footprint: the renderer computes none for it
             jac = None
         elif options.derivatives == "quad":
@@ -63,7 +139,13 @@ def shade(fragments: Fragments, textures: list, filter_name: str, options, backg
         else:
             jac = fragments.texel_jacobian(tex.width, tex.height, indices=idx)
         kw = {} if diagnostics is None else {"diagnostics": diagnostics}
-        colours = desc.sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
+        if not plugin:
+            colours = desc.sample(tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
+        else:
+            colours = _call_plugin(desc, "sample", desc.sample, tex, gather_rows(fragments.uv, idx), jac, options=options, **kw)
+            colours = _check_colours(desc, colours, len(idx), tex.channels)
+            if diagnostics is not None:
+                _check_diagnostics(desc, diagnostics, len(idx))
         scatter_rows(image, idx, colours)  # grey repeats into RGB, alpha is dropped
     return image
 
@@ -84,14 +166,65 @@ def own_bilinear(scene, fragments: Fragments, *, flip_u: bool = False, flip_v: b
     return shade(frags, [scene.textures[o.texture] for o in scene.objects], PLAIN_FILTER, FilterOptions(), scene.render.background)
 
 
-def check_peer_frame(scene, fragments: Fragments, image, coverage, what: str):
+def bracket_frames(scene, fragments: Fragments) -> dict:
+    """Our two frames of ``scene`` that bracket what any renderer makes of it (`aliasing.alignment`'s
+    ceiling): point sampling (no prefilter) and trilinear one level coarser (``lod_bias = +1``: a
+    box twice the footprint's major axis, blurrier than any default level choice). The second
+    needs the Jacobian: fragments rasterized without it are rasterized again for it."""
+    textures = [scene.textures[o.texture] for o in scene.objects]
+    bg = scene.render.background
+    from aliasing.filters import DEFAULT_MIP, UNFILTERED
+
+    out = {UNFILTERED: shade(fragments, textures, UNFILTERED, FilterOptions(), bg)}
+    blur = FilterOptions(lod_bias=1.0)
+    if fragments.jacobian_terms is not None:
+        out[f"{DEFAULT_MIP}, lod_bias +1"] = shade(fragments, textures, DEFAULT_MIP, blur, bg)
+    else:
+        out[f"{DEFAULT_MIP}, lod_bias +1"] = render(scene, filter_name=DEFAULT_MIP, options=blur).image
+    return out
+
+
+def scene_contrast(scene) -> float:
+    """The largest range of linear-light texel values over a channel of the scene's textures
+    (border colours included where they show: `Texture.texel_range`)."""
+    ranges = [np.max(hi - lo) for lo, hi in (scene.textures[o.texture].texel_range() for o in scene.objects)]
+    return float(max(ranges, default=0.0))
+
+
+def check_peer_frame(scene, fragments: Fragments, image, coverage, what: str, *, check: bool = True):
     """`aliasing.alignment.check_aligned` of a frame made elsewhere against our bilinear frame
-    of the scene and its u- and v-flipped variants; raises AlignmentError naming the mismatch."""
-    from aliasing.alignment import check_aligned
+    of the scene and its u- and v-flipped variants, under the scene's absolute ceiling (our
+    `bracket_frames` and the textures' contrast); raises AlignmentError naming the mismatch.
+    ``check=False``: the diagnosis alone (`aliasing.alignment.diagnose`), nothing raised."""
+    from aliasing.alignment import check_aligned, diagnose
 
     variants = {"texture v flipped": own_bilinear(scene, fragments, flip_v=True),
                 "texture u flipped": own_bilinear(scene, fragments, flip_u=True)}
-    return check_aligned(image, own_bilinear(scene, fragments), fragments.mask, coverage=coverage, variants=variants, what=what)
+    kw = dict(coverage=coverage, variants=variants, brackets=bracket_frames(scene, fragments), contrast=scene_contrast(scene))
+    if not check:
+        return diagnose(image, own_bilinear(scene, fragments), fragments.mask, **kw)
+    return check_aligned(image, own_bilinear(scene, fragments), fragments.mask, what=what, **kw)
+
+
+def check_fragments(scene, fragments: Fragments) -> None:
+    """Refuse ``fragments`` that cannot be this scene's: another frame size than its camera's, or
+    objects or triangles it does not have (a study's fragments handed to another scenario would
+    shade, and return a frame of, the other scene). FilterError naming what differs."""
+    cam = scene.camera
+    h, w = fragments.shape
+    fix = "pass fragments rasterized from this scene (or none: render rasterizes it)"
+    if (h, w) != (cam.height, cam.width):
+        raise FilterError(f"render(fragments=...): the fragments are {w}x{h} but the scene's camera renders {cam.width}x{cam.height}; {fix}")
+    objs = np.asarray(fragments.source_object)
+    if objs.size and (int(objs.max()) >= len(scene.objects) or int(objs.min()) < 0):
+        raise FilterError(f"render(fragments=...): the fragments hold object {int(objs.max())}, the scene has {len(scene.objects)} objects; {fix}")
+    tris = np.asarray(fragments.source_triangle)
+    if tris.size:
+        counts = np.array([len(o.mesh.triangles) for o in scene.objects])[objs]
+        if np.any(tris >= counts) or int(tris.min()) < 0:
+            k = int(np.argmax(tris >= counts))
+            raise FilterError(f"render(fragments=...): the fragments hold triangle {int(tris[k])} of object {int(objs[k])}, "
+                              f"which has {int(counts[k])}; {fix}")
 
 
 def render(scene, *, filter_name: str | None = None, interpolation: str | None = None, reference_samples: int | None = None,
@@ -109,7 +242,8 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
     ``plan`` (default: `aliasing.plan.make_plan` for this scene and filter; `Plan.full()` forces
     every effect on) and reports its stage counters. ``fragments``: shade these instead of
     rasterizing again (a study shades every method of a scenario from one rasterization; they must
-    be the scene's, with the Jacobian where the filter reads it). ``diagnostics``: fill
+    be the scene's, with the Jacobian where the filter reads it: `check_fragments` refuses another
+    frame size, objects or triangles). ``diagnostics``: fill
     ``Frame.diagnostics`` with the filter's per-pixel diagnostics (covered-pixel order; the
     reference's ``coverage`` and ``error_bound`` are (H, W) maps). A reference frame's counters
     carry ``reference_fallback_pixels``, ``reference_error_bound`` (the largest per-pixel bound,
@@ -149,6 +283,8 @@ def render(scene, *, filter_name: str | None = None, interpolation: str | None =
         options = options.for_filter(get_descriptor(name), where, strict=not overridden)
     meshes = [o.mesh for o in scene.objects]
     textures = [scene.textures[o.texture] for o in scene.objects]
+    if fragments is not None:
+        check_fragments(scene, fragments)
     counters = {}
     t0 = time.perf_counter()
     if fragments is None:

@@ -16,7 +16,8 @@ from aliasing.filters.options import FilterOptions, Option
 from aliasing.filters.registry import descriptors, filter_names, get_descriptor, register_filter, unregister_filter
 
 __all__ = ["FilterDescriptor", "FilterOptions", "Option", "get_filter", "get_descriptor", "filter_names", "descriptors", "register_filter",
-           "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER", "PLAIN_FILTER"]
+           "unregister_filter", "DEFAULT_MIP", "DEFAULT_FILTER", "PLAIN_FILTER",
+           "UNFILTERED"]
 
 for _module in (point, bilinear, mip_nearest, trilinear, rip, aniso, ewa, sat, supersample):
     register_filter(_module.DESCRIPTOR, builtin=True)
@@ -28,6 +29,9 @@ DEFAULT_FILTER = "bilinear"
 #: Plain reconstruction without a prefilter: what frames made elsewhere are checked for alignment
 #: against (`aliasing.alignment`) and scored frames are planned with.
 PLAIN_FILTER = "bilinear"
+#: No reconstruction and no prefilter: the most aliased frame of a scene (one bracket of the
+#: alignment check's ceiling, `aliasing.alignment`).
+UNFILTERED = "point"
 
 
 def get_filter(name: str):

@@ -17,6 +17,9 @@ from aliasing.texture.wrap import CLAMP, MIRROR, REPEAT, texel_coordinate, wrap_
 
 #: Largest |texel coordinate| a lookup accepts: 2^51, where a double still resolves half a texel.
 MAX_TEXEL_COORD = float(2**51)
+#: Largest Jacobian entry (texels per pixel) a public lookup uses: a wider footprint is scaled down
+#: to it, its shape kept (`check_inputs`).
+MAX_FOOTPRINT = float(2**32)
 
 __all__ = ["check_inputs", "fused_applies", "sample_on_row", "shade_fused", "flat_views", "write_pixel", "texel", "texel_flat", "point_setup", "point_lookup", "bilinear_setup", "bilinear_weights", "bilinear_combine", "corner_offsets", "bilinear_at", "bilinear_lookup"]
 
@@ -36,7 +39,16 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
     """Validate and convert the arguments of a filter's ``sample``: uv (N, 2), J (N, 2, 2).
 
     ``footprint=False`` (filters that ignore the Jacobian): a missing one stays None instead of
-    an (N, 2, 2) array of zeros (32 MB and a finiteness scan per million lookups)."""
+    an (N, 2, 2) array of zeros (32 MB and a finiteness scan per million lookups).
+
+    A pixel's Jacobian with an entry beyond `MAX_FOOTPRINT` (2^32 texels per pixel) is scaled down
+    to it, shape and orientation kept (a copy: the caller's array is not changed). Why: past
+    about 3e19 texels the lookups' offsets overflow int64 (supersample read past its texture:
+    values of 1e78 from texels in [0, 1]) and past about 1e154 J's squares overflow (NaN in aniso,
+    sat). The result does not move: a 2^32-texel footprint spans the largest texture (32768 a
+    side) 2^17 times, so what a filter makes of it is already the limit of any larger one (a MIP
+    filter's coarsest level, the border colour or the clamped edges a box over the plane
+    averages, to 2^-17 of the contrast; N^2 supersamples spread over 2^17 periods)."""
     uv = np.asarray(uv, dtype=np.float64)
     if uv.ndim != 2 or uv.shape[1] != 2:
         raise FilterError(f"uv must have shape (N, 2), got {uv.shape}")
@@ -58,8 +70,12 @@ def check_inputs(texture, uv, jacobian, *, footprint: bool = True):
         raise FilterError(f"jacobian must have shape (N, 2, 2) = ({len(uv)}, 2, 2) texels per pixel, got {jacobian.shape}")
     if not math.isfinite(extent):
         raise FilterError("uv holds NaN or inf; texture coordinates must be finite")
-    if not math.isfinite(_extent(jacobian)):
+    jextent = _extent(jacobian)
+    if not math.isfinite(jextent):
         raise FilterError("jacobian holds NaN or inf; footprints must be finite")
+    if jextent > MAX_FOOTPRINT:  # (only then: the common case pays the one extent above)
+        big = np.abs(jacobian).reshape(len(jacobian), 4).max(axis=1)
+        jacobian = jacobian * (MAX_FOOTPRINT / np.maximum(big, MAX_FOOTPRINT))[:, None, None]
     return np.ascontiguousarray(uv), np.ascontiguousarray(jacobian)
 
 

@@ -113,7 +113,8 @@ def draw(scene, mode: str, fragments=None, options=None) -> PeerImage:
         wrap = check_wrap(tex, {"repeat": "repeat", "clamp": "clamp", "mirror": "mirror"}, f"mitsuba:{mode}")
         lin = np.asarray(tex.linear, dtype=np.float32)
         rgb = lin[:, :, :3] if lin.shape[2] >= 3 else np.repeat(lin[:, :, :1], 3, axis=2)
-        bitmap = mi.Bitmap(np.ascontiguousarray(rgb))  # row 0 at v = 0, as ours (reversed rows: "texture v flipped")
+        # row 0 at v = 0, as ours (reversed rows: "texture v flipped"); a copy: Bitmap takes only writeable arrays, the texture's are read-only
+        bitmap = mi.Bitmap(np.array(rgb, dtype=np.float32, order="C"))
         emitter = {"type": "area", "radiance": {"type": "bitmap", "bitmap": bitmap, "raw": True, "filter_type": "bilinear", "wrap_mode": wrap}}
         d[f"object{k}"] = _mesh(mi, k, obj.mesh, cam.position, emitter)
     mscene = mi.load_dict(d)

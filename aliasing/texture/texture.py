@@ -38,7 +38,9 @@ class Texture:
 
     A texture is a value: it keeps its own copy of ``data`` (editing the array it was made from
     changes nothing), and what it builds from its texels and keeps (pyramids, `frame_texels`) is
-    built once. Make a new texture for new texels; do not write into ``data`` or ``linear``.
+    built once. Make a new texture for new texels: ``data``, ``linear`` and `frame_texels`' arrays
+    are read-only (``flags.writeable`` False), so that a write into them, which would poison every
+    later frame and the pyramids built before it, raises instead.
     """
 
     data: np.ndarray
@@ -49,6 +51,7 @@ class Texture:
     linear: np.ndarray = field(init=False, repr=False)
     _pyramids: dict = field(init=False, repr=False, default_factory=dict)
     _frame: list = field(init=False, repr=False, default_factory=list)
+    _range: list = field(init=False, repr=False, default_factory=list)
 
     def __post_init__(self):
         a = np.asarray(self.data)
@@ -88,10 +91,12 @@ class Texture:
             border = np.repeat(border, c)
         if border.size < c or not np.all(np.isfinite(border)) or np.max(np.abs(border)) > MAX_COLOUR:
             raise TextureError(f"texture border must be {c} finite numbers within +-{MAX_COLOUR:g} (one per channel), got {self.border!r}")
+        lin = np.ascontiguousarray(decode(a, self.encoding), dtype=np.float32)
+        a.flags.writeable = False  # (a is this texture's own memory: made or copied above)
+        lin.flags.writeable = False
         object.__setattr__(self, "data", a)
         object.__setattr__(self, "border", tuple(float(x) for x in border[:c]))
-        lin = decode(a, self.encoding)
-        object.__setattr__(self, "linear", np.ascontiguousarray(lin, dtype=np.float32))
+        object.__setattr__(self, "linear", lin)
 
     @property
     def width(self) -> int:
@@ -143,8 +148,21 @@ class Texture:
         if not self._frame:
             pick = [c if c < self.channels else 0 for c in range(3)]
             texels = self.linear if self.channels == 3 else np.ascontiguousarray(self.linear[:, :, pick])
+            texels.flags.writeable = False  # (one array type for the kernels reading it, whatever the channels)
             self._frame.extend([texels, self.border_linear[pick]])
         return self._frame[0], self._frame[1]
+
+    def texel_range(self) -> tuple:
+        """(lo (C,), hi (C,)) float64: the least and largest linear-light texel of each channel, the
+        border colour included under ``wrap="border"``: the range any filter's value lies in
+        (made once, kept)."""
+        if not self._range:
+            lo = self.linear.min(axis=(0, 1)).astype(np.float64)
+            hi = self.linear.max(axis=(0, 1)).astype(np.float64)
+            if self.wrap == "border":
+                lo, hi = np.minimum(lo, self.border_linear), np.maximum(hi, self.border_linear)
+            self._range.extend([lo, hi])
+        return self._range[0], self._range[1]
 
     @property
     def nbytes(self) -> int:
