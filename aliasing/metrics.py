@@ -20,9 +20,38 @@ checkers and images (`check_width_px`).
 - `moire_energy`: the spectral energy the frame has that the reference lacks,
   sum_k max(|F_k|^2 - |R_k|^2, 0) / sum_k |R_k|^2 over the luminance spectra without DC: aliased
   frequencies show up as energy the ground truth does not have.
-- `blur`: loss of contrast where the cells are resolvable (a cell at least `RESOLVABLE_PX` pixels
-  wide): 1 - G(frame) / G(reference) with G the sum of squared luminance gradients over those
-  pixels. 0 is as sharp as the reference, 1 is flat; negative means extra (aliased or ringing) detail.
+- `blur`: the share of the reference's detail that the frame lacks, band by band up to the pixel
+  grid's Nyquist rate, magnified and minified cells alike. Take the luminance's forward differences
+  along x and along y between the pixel pairs of the set (0 for a pair not wholly in it), split each
+  into the radial frequency bands of `BLUR_BANDS` (octaves [0, 1/32], ..., (1/4, Nyquist] cycles per
+  pixel: a partition of the DFT, so by Parseval the band energies add up to the gradient energy) and
+  sum each band's energy over tiles `BLUR_TILE_CYCLES` periods of its lowest frequency wide: E_abt
+  for axis a, band b, tile t. Then
+  blur = sum_abt max(E_abt(reference) - E_abt(frame), 0) / sum_abt E_abt(reference), in [0, 1]:
+  0 keeps every band's energy everywhere, 1 is flat.
+  Nyquist: frames sampled on the pixel grid hold frequencies up to 1/2 cycle per pixel along each
+  axis and none above, so the reference's energy there is exactly the detail a frame could have
+  kept (detail finer than a pixel is averaged out of the reference too): no cell need be
+  resolvable. The gradient weights a frequency f by |2 sin(pi f)|^2 (fine detail over slow
+  shading), and summed over bands and tiles the denominator is the gradient energy G(reference)
+  of `blur_magnified` taken over every pair of the set, so a frame that loses energy in every term
+  scores 1 - G(frame) / G(reference).
+  A frame g_sigma * R blurred by a Gaussian, transfer function H(f) = exp(-2 pi^2 sigma^2 |f|^2),
+  loses in every term: blur = sum_f (1 - H(f)^2) w(f) P_R(f) / sum_f w(f) P_R(f) (w the gradient
+  weight, P_R the reference's power), 1 - exp(-4 pi^2 sigma^2 |f|^2) for a reference of one
+  frequency |f|. Aliasing: energy the frame has beyond the reference's in a (band, tile, axis)
+  scores 0 there and offsets no loss elsewhere; it is `moire`'s, the mirror measure (energy the
+  frame has and the reference lacks). Limits: within one band, place and axis energy is energy,
+  so aliasing that lands where detail was lost hides that loss (phase would tell them apart, but
+  would score an aliased frame that keeps the contrast as having lost it, which is
+  `aliasing_error`'s reading); the reference is the box average over each pixel, so a kernel
+  smoother than the box (EWA's Gaussian) reads as blur; the FFT is periodic, so a tile at the
+  frame's edge sees a little of the opposite edge's band-passed detail.
+- `blur_magnified`: the blur measure `blur` replaced, loss of contrast where the cells are
+  resolvable (a cell at least `RESOLVABLE_PX` pixels wide): 1 - G(frame) / G(reference) with G the
+  sum of squared luminance gradients over those pixels. 0 is as sharp as the reference, 1 is flat;
+  negative means extra (aliased or ringing) detail. On an image texture a cell is a texel, so it
+  reads only magnified texels.
 - `rmse`: RMS error over the pixel set; `psnr` of the luminance over the set (data range 1, as
   scikit-image defines it); `ssim`: scikit-image's SSIM map of the luminance (data range 1, 7 x 7
   window), averaged over the set less the frame's outer 3 pixels (where scikit-image's own mean
@@ -37,7 +66,8 @@ checkers and images (`check_width_px`).
   shimmering than the ground truth), over the pixels in the set in every one of the frames.
 
 A metric with nothing to measure -- no pixel in the set, no under-sampled pixel for
-`aliasing_error`, no resolvable pixel for `blur` -- is NaN, never a perfect score; `nothing_to_measure`
+`aliasing_error`, no resolvable pixel for `blur_magnified`, no pair of neighbouring pixels in the
+set or a reference flat over it for `blur` -- is NaN, never a perfect score; `nothing_to_measure`
 says which and why, and a study's row records the pixel set (``pixel_set``), the pixel counts each
 metric was taken over (``pixels``, ``undersampled_px``, ``resolvable_px``, ``flicker_px``; the
 suffixed ``pixels_edges`` ... for the other sets asked for), ``covered_px`` and ``edge_px``, and that
@@ -71,6 +101,10 @@ __all__ = [
     "aliasing_error",
     "moire_energy",
     "blur",
+    "blur_by_band",
+    "blur_magnified",
+    "BLUR_BANDS",
+    "BLUR_TILE_CYCLES",
     "rmse",
     "psnr",
     "ssim",
@@ -85,9 +119,18 @@ __all__ = [
     "nothing_to_measure",
 ]
 
-#: A cell at least this many pixels wide counts as resolvable for `blur` (Nyquist needs 2 pixels
+#: A cell at least this many pixels wide counts as resolvable for `blur_magnified` (Nyquist needs 2 pixels
 #: per cycle, i.e. one per cell; 2 leaves the transition band out).
 RESOLVABLE_PX = 2.0
+
+#: `blur`'s radial band edges, in cycles per pixel: octaves below the pixel grid's Nyquist rate of
+#: 1/2 cycle per pixel, five bands [0, 1/32], (1/32, 1/16], (1/16, 1/8], (1/8, 1/4] and above 1/4.
+BLUR_BANDS = (1 / 32, 1 / 16, 1 / 8, 1 / 4)
+#: `blur` compares a band's energy over square tiles this many periods of the band's lowest
+#: frequency wide (16 px for the top band, then 32, 64, 128; the lowest band: the whole frame): a
+#: band of width f localises to about 1/f pixels, and a fixed number of periods gives every tile
+#: about as many independent coefficients (about a hundred) whatever the band, so no tile's energy is noise.
+BLUR_TILE_CYCLES = 4.0
 
 #: FLIP's viewing condition, in pixels per degree of visual angle: FLIP's own default, a 0.7 m wide
 #: 3840-pixel display seen from 0.7 m (0.7 * 3840 / 0.7 * pi / 180 = 67.02; Andersson et al. 2020,
@@ -123,10 +166,12 @@ def resolvable_mask(duv, checks, mask) -> np.ndarray:
     return mask & (check_width_px(duv, checks) >= RESOLVABLE_PX)
 
 
-def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str = DEFAULT_PIXEL_SET, covered=None) -> dict:
+def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str = DEFAULT_PIXEL_SET, covered=None,
+                       reference=None) -> dict:
     """{metric: why} for the metrics that have no pixel of ``mask`` (the pixels of ``pixel_set``)
     to measure (and are therefore NaN); ``covered``: whether any pixel shows a surface at all
-    (default: whether ``mask`` holds any)."""
+    (default: whether ``mask`` holds any); ``reference``: the reference frame, for `blur` (no
+    pair of neighbouring pixels in the set, or no detail of the reference over them)."""
     out = {}
     if not np.any(mask):
         if not (np.any(mask) if covered is None else covered):
@@ -142,7 +187,13 @@ def nothing_to_measure(mask, undersampled=None, resolvable=None, pixel_set: str 
     if undersampled is not None and not np.any(undersampled):
         out["aliasing_error"] = "no under-sampled pixel (every cell is wider than a pixel)"
     if resolvable is not None and not np.any(resolvable):
-        out["blur"] = f"no resolvable pixel (no cell is {RESOLVABLE_PX:g} pixels wide)"
+        out["blur_magnified"] = f"no resolvable pixel (no cell is {RESOLVABLE_PX:g} pixels wide)"
+    if reference is not None:
+        m = np.asarray(mask, dtype=bool)
+        if not ((m[:, :-1] & m[:, 1:]).any() or (m[:-1, :] & m[1:, :]).any()):
+            out["blur"] = f"no two neighbouring pixels in the {pixel_set} set"
+        elif not _reference_detail(reference, m) > 0:
+            out["blur"] = f"the reference is flat over the {pixel_set} set (no detail to lose)"
     return out
 
 
@@ -188,9 +239,10 @@ def _gradient_energy(y, sel) -> float:
     return float(np.sum((gx * gx + gy * gy)[sel]))
 
 
-def blur(frame, reference, resolvable) -> float:
+def blur_magnified(frame, reference, resolvable) -> float:
     """1 - G(frame) / G(reference), G the luminance gradient energy over resolvable pixels (whose
-    right and lower neighbours are resolvable too); NaN where nothing is resolvable."""
+    right and lower neighbours are resolvable too); NaN where nothing is resolvable. Kept beside
+    `blur` so that results taken before it can be compared."""
     sel = resolvable.copy()
     sel[:, :-1] &= resolvable[:, 1:]
     sel[:-1, :] &= resolvable[1:, :]
@@ -202,6 +254,77 @@ def blur(frame, reference, resolvable) -> float:
     if g_ref <= 0:
         return 0.0
     return 1.0 - _gradient_energy(luminance(frame), sel) / g_ref
+
+
+def _set_gradients(y, mask):
+    """Forward differences of ``y`` (gx, gy), 0 where the pixel pair is not wholly in ``mask``."""
+    gx = np.zeros_like(y)
+    gy = np.zeros_like(y)
+    gx[:, :-1] = np.where(mask[:, :-1] & mask[:, 1:], y[:, 1:] - y[:, :-1], 0.0)
+    gy[:-1, :] = np.where(mask[:-1, :] & mask[1:, :], y[1:, :] - y[:-1, :], 0.0)
+    return gx, gy
+
+
+def _band_tile_energies(y, mask) -> list:
+    """Per band of `BLUR_BANDS` (lowest first): an array (2, tiles) of the energy of each gradient
+    axis (x, y) of ``y`` over ``mask`` band-passed to that band, summed over the band's tiles
+    (`BLUR_TILE_CYCLES`). The bands partition the frequency plane, so the energies add up to the
+    gradient energy (Parseval)."""
+    h, w = y.shape
+    gx, gy = _set_gradients(np.asarray(y, dtype=np.float64), mask)
+    rho = np.hypot(np.fft.fftfreq(h)[:, None], np.fft.rfftfreq(w)[None, :])
+    band = np.searchsorted(np.asarray(BLUR_BANDS), rho, side="left")
+    spectra = (np.fft.rfft2(gx), np.fft.rfft2(gy))
+    out = []
+    for b, lo in enumerate((0.0,) + tuple(BLUR_BANDS)):
+        tile = int(round(BLUR_TILE_CYCLES / lo)) if lo > 0 else max(h, w)
+        rows, cols = np.arange(0, h, tile), np.arange(0, w, tile)
+        per_axis = []
+        for spec in spectra:
+            e = np.fft.irfft2(np.where(band == b, spec, 0.0), s=(h, w)) ** 2
+            per_axis.append(np.add.reduceat(np.add.reduceat(e, rows, axis=0), cols, axis=1).ravel())
+        out.append(np.stack(per_axis))
+    return out
+
+
+def blur_by_band(frame, reference, mask) -> list:
+    """`blur` band by band: per band of `BLUR_BANDS` (lowest first) a dict with the band's
+    frequencies ``lo``, ``hi`` (cycles per pixel; the top band's ``hi`` is the grid's corner,
+    1/sqrt(2)), ``lost`` (the energy the frame lacks in it, over the band's reference energy;
+    NaN where the reference has none there) and ``share`` (the band's part of the reference's
+    energy). ``blur`` is the sum of lost x share."""
+    mask = np.asarray(mask, dtype=bool)
+    er = _band_tile_energies(luminance(reference), mask)
+    ef = _band_tile_energies(luminance(frame), mask)
+    total = sum(float(e.sum()) for e in er)
+    edges = (0.0,) + tuple(BLUR_BANDS) + (float(np.sqrt(0.5)),)
+    out = []
+    for b, (r, f) in enumerate(zip(er, ef, strict=True)):
+        e = float(r.sum())
+        out.append({"lo": edges[b], "hi": edges[b + 1], "lost": float(np.maximum(r - f, 0.0).sum() / e) if e > 0 else float("nan"),
+                    "share": e / total if total > 0 else float("nan")})
+    return out
+
+
+def blur(frame, reference, mask) -> float:
+    """The share of the reference's band-limited luminance gradient energy that the frame lacks:
+    sum over bands, tiles and gradient axes of max(E_ref - E_frame, 0), over sum E_ref (the
+    module docstring derives it). 0: as sharp as the reference, 1: flat; the frame's extra
+    (aliased) energy is `moire`'s, never offset against a loss. NaN where the set has no pair of
+    neighbouring pixels or the reference has no detail over them (`nothing_to_measure`)."""
+    mask = np.asarray(mask, dtype=bool)
+    er = _band_tile_energies(luminance(reference), mask)
+    total = sum(float(e.sum()) for e in er)
+    if not total > 0:
+        return float("nan")
+    ef = _band_tile_energies(luminance(frame), mask)
+    return float(sum(float(np.maximum(r - f, 0.0).sum()) for r, f in zip(er, ef, strict=True)) / total)
+
+
+def _reference_detail(reference, mask) -> float:
+    """The reference's luminance gradient energy over the pixel pairs of ``mask`` (`blur`'s denominator)."""
+    gx, gy = _set_gradients(luminance(reference), np.asarray(mask, dtype=bool))
+    return float(np.sum(gx * gx) + np.sum(gy * gy))
 
 
 def _all(frame, mask):
@@ -224,20 +347,34 @@ def ssim(frame, reference, mask=None) -> float:
     """Mean SSIM of the luminance, data range 1 (scikit-image, 7 x 7 window), over ``mask``
     (default: every pixel) less the outer (window - 1) / 2 pixels of the frame, which
     scikit-image's own mean leaves out (so no mask gives its value); NaN when ``mask`` covers no
-    pixel."""
+    pixel. A frame under 3 pixels a side (no 3 x 3 window fits) is one window: `_ssim_window` of
+    the set's pixels, so that a 1 x 1 frame equal to 2.4e-15 scores 1 - 6e-26, not 0."""
     sel = _all(frame, mask)
     if not sel.any():
         return float("nan")
     f, r = luminance(frame), luminance(reference)
     win = min(7, min(f.shape) - (1 - min(f.shape) % 2))
     if win < 3:
-        return 1.0 if np.array_equal(f[sel], r[sel]) else 0.0
+        return _ssim_window(f[sel], r[sel])
     _, smap = structural_similarity(r, f, data_range=1.0, win_size=win, full=True)
     pad = (win - 1) // 2
     inner = np.zeros_like(sel)
     inner[pad:sel.shape[0] - pad, pad:sel.shape[1] - pad] = True
     keep = sel & inner if (sel & inner).any() else sel  # a set only in the outer band: its own pixels
     return float(np.mean(smap[keep], dtype=np.float64))
+
+
+def _ssim_window(f, r) -> float:
+    """SSIM of one window holding the pixels ``f`` and ``r`` (luminance), scikit-image's formula
+    and constants (K1 = 0.01, K2 = 0.03, data range 1, sample covariance N / (N - 1); a single
+    pixel has no variance): ((2 mf mr + C1)(2 cov + C2)) / ((mf^2 + mr^2 + C1)(vf + vr + C2)).
+    scikit-image's map at the centre of a 3 x 3 frame is this of its nine pixels."""
+    f, r = np.asarray(f, np.float64).ravel(), np.asarray(r, np.float64).ravel()
+    c1, c2 = 0.01 ** 2, 0.03 ** 2
+    mf, mr = f.mean(), r.mean()
+    norm = len(f) / (len(f) - 1) if len(f) > 1 else 0.0
+    vf, vr, cov = norm * np.mean((f - mf) ** 2), norm * np.mean((r - mr) ** 2), norm * np.mean((f - mf) * (r - mr))
+    return float((2 * mf * mr + c1) * (2 * cov + c2) / ((mf * mf + mr * mr + c1) * (vf + vr + c2)))
 
 
 def _lab(linear_rgb):
@@ -369,9 +506,13 @@ METRICS = {m.name: m for m in (
     Metric("moire", lambda x: moire_energy(x.image, x.reference, x.mask), "pixels", "lower",
            "spectral energy of the frame's luminance that the reference lacks, over the reference's energy",
            tolerance=1e-9),  # a ratio of energies, order 1: as for the [0, 1] metrics
-    Metric("blur", lambda x: blur(x.image, x.reference, x.resolvable), "resolvable_px", "zero",
+    Metric("blur", lambda x: blur(x.image, x.reference, x.mask), "pixels", "lower",
+           "share of the reference's luminance gradient energy the frame lacks, band by band up to the pixel grid's Nyquist "
+           f"(octaves from {BLUR_BANDS[-1]:g} cycle/px down, local tiles; the frame's extra energy, aliasing, never offsets a loss)",
+           tolerance=1e-9),  # a ratio in [0, 1]: as for the [0, 1] metrics
+    Metric("blur_magnified", lambda x: blur_magnified(x.image, x.reference, x.resolvable), "resolvable_px", "zero",
            f"1 - gradient energy of the frame / of the reference where checks or texels are at least {RESOLVABLE_PX:g} px wide "
-           "(negative: extra, aliased detail)", tolerance=1e-9),  # a ratio near [-1, 1]: as for the [0, 1] metrics
+           "(negative: extra, aliased detail); the blur measure before `blur`", tolerance=1e-9),  # a ratio near [-1, 1]
     Metric("rmse", lambda x: rmse(x.image, x.reference, x.mask), "pixels", "lower", "RMS error over the pixel set",
            tolerance=1e-9),  # [0, 1] scale
     Metric("psnr", lambda x: psnr(x.image, x.reference, x.mask), "pixels", "higher",
@@ -445,7 +586,8 @@ def measure(names, image, reference, fragments, cells, *, pixel_sets=(DEFAULT_PI
         for n in names:
             if METRICS[n].per_pixel_set or s == DEFAULT_PIXEL_SET:
                 row[metric_column(n, s)] = METRICS[n].compute(inputs)
-        empty = nothing_to_measure(sel, under, resolv, pixel_set=s, covered=bool(row["covered_px"]))
+        empty = nothing_to_measure(sel, under, resolv, pixel_set=s, covered=bool(row["covered_px"]),
+                                   reference=reference if "blur" in names else None)
         if moving is not None and "flicker" in names:
             common = moving_in_set()[2]
             row[metric_column("flicker_px", s)] = int(common.sum())

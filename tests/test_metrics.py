@@ -6,7 +6,8 @@ import scipy.ndimage as ndi
 
 from aliasing.camera import Camera
 from aliasing.geometry import checker_plane
-from aliasing.metrics import aliasing_error, blur, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim, undersampled_mask, delta_e
+from aliasing.metrics import (aliasing_error, blur, blur_magnified, delta_e, flicker, moire_energy, psnr, resolvable_mask, rmse, ssim,
+                              undersampled_mask)
 from aliasing.raster import rasterize
 from aliasing.reference import reference_image
 from aliasing.render import shade
@@ -29,7 +30,7 @@ def plane():
 def test_a_frame_equal_to_the_reference_has_no_error(plane):
     _, _, f, _, ref, under, resolv = plane
     assert aliasing_error(ref, ref, under) == 0.0
-    assert blur(ref, ref, resolv) == 0.0
+    assert blur(ref, ref, f.mask) == 0.0 and blur_magnified(ref, ref, resolv) == 0.0
     assert moire_energy(ref, ref, f.mask) == 0.0
     assert rmse(ref, ref, f.mask) == 0.0 and psnr(ref, ref) == np.inf and ssim(ref, ref) == pytest.approx(1.0)
     assert delta_e(ref, ref, f.mask) == 0.0
@@ -42,9 +43,9 @@ def test_gaussian_blur_raises_blur_monotonically_with_little_aliasing_error(plan
     for sigma in (0.5, 1.0, 2.0, 4.0):
         # normalised (masked) Gaussian: the surface blurred without the background leaking in
         b = ndi.gaussian_filter(ref * m, (sigma, sigma, 0)) / np.maximum(ndi.gaussian_filter(m, (sigma, sigma, 0)), 1e-12)
-        values.append((blur(b, ref, resolv), aliasing_error(b, ref, under), moire_energy(b, ref, f.mask)))
-    blurs = [v[0] for v in values]
-    assert all(np.diff(blurs) > 0) and 0 < blurs[0] < blurs[-1] < 1
+        values.append((blur(b, ref, f.mask), aliasing_error(b, ref, under), moire_energy(b, ref, f.mask), blur_magnified(b, ref, resolv)))
+    for blurs in ([v[0] for v in values], [v[3] for v in values]):
+        assert all(np.diff(blurs) > 0) and 0 < blurs[0] < blurs[-1] < 1
     assert all(v[1] < 0.15 for v in values)  # far pixels are near the mean already: little error there
     assert all(v[2] < 0.02 for v in values)  # blurring adds (almost) no energy the reference lacks
 
@@ -55,9 +56,97 @@ def test_point_sampling_far_away_aliases_with_little_blur(plane):
     tri = shade(f, [tex], "trilinear", __import__("aliasing.filters", fromlist=["FilterOptions"]).FilterOptions(), (0, 0, 0))
     assert aliasing_error(point, ref, under) > 0.3
     assert aliasing_error(point, ref, under) > 3 * aliasing_error(tri, ref, under)
-    assert blur(point, ref, resolv) < 0.05  # no loss of contrast (negative: extra, aliased detail)
-    assert blur(tri, ref, resolv) > 0.1  # trilinear trades aliasing for blur
+    assert blur(point, ref, f.mask) < 0.01  # no loss of contrast: its extra, aliased energy is moire's, not offset
+    assert blur_magnified(point, ref, resolv) < 0.05  # (negative: the extra, aliased detail counted as sharpness)
+    assert blur(tri, ref, f.mask) > 0.1 and blur_magnified(tri, ref, resolv) > 0.1  # trilinear trades aliasing for blur
     assert moire_energy(point, ref, f.mask) > 10 * moire_energy(tri, ref, f.mask)
+
+
+def _gaussian_transfer_bound(sigma, f) -> float:
+    """Bound on |H_d(f) - H(f)| along one axis for scipy's Gaussian filter (sampled at the
+    integers, truncated at r = int(4 sigma + 1/2), renormalised) against the continuous transfer
+    function H(f) = exp(-2 pi^2 sigma^2 f^2). By Poisson summation the untruncated sampled kernel's
+    DTFT is sum_m H(f + m) and its sum S = sum_m H(m); truncation removes a mass T <= erfc(r /
+    (sigma sqrt 2)) (the density is decreasing beyond r), so |H_d - H| <= (e_alias + e_0 + 2 T) / (1 - T)
+    with e_alias = sum_(m != 0) H(f + m) and e_0 = S - 1."""
+    from math import erfc, exp, pi, sqrt
+
+    h = lambda x: exp(-2 * pi * pi * sigma * sigma * x * x)  # noqa: E731
+    r = int(4.0 * sigma + 0.5)
+    t = erfc(r / (sigma * sqrt(2)))
+    e_alias = sum(h(f + m) for m in range(-6, 7) if m)
+    e_0 = sum(h(m) for m in range(-6, 7) if m)
+    return (e_alias + e_0 + 2 * t) / (1 - t)
+
+
+def _stripes(n, terms, along="x"):
+    """An (n, n, 3) periodic frame 0.5 + sum a cos(2 pi k i / n + phase) over the pixel index i along one axis."""
+    i = np.arange(n, dtype=float)
+    y = 0.5 + sum(a * np.cos(2 * np.pi * k * i / n + ph) for a, k, ph in terms)
+    y = np.broadcast_to(y[None, :] if along == "x" else y[:, None], (n, n))
+    return np.repeat(y[..., None], 3, axis=-1).copy()
+
+
+@pytest.mark.parametrize("sigma", [1.0, 2.0])
+@pytest.mark.parametrize("k", [(16, 0), (16, 16), (24, 8), (40, 8)])
+def test_blur_of_a_gaussian_blurred_frame_is_the_gaussians_transfer_function(sigma, k):
+    """A periodic reference of one spatial frequency |f| (two transposed cosines, f = (kx, ky) / n
+    and (ky, kx) / n), blurred by a Gaussian of sigma pixels (scipy, wrapped): the frame is the
+    reference scaled by H_d(fx) H_d(fy) about its mean, so every (band, tile, axis) loses 1 - H_d^2
+    of its energy and blur = 1 - (H_d(fx) H_d(fy))^2, the continuous transfer function's
+    1 - exp(-4 pi^2 sigma^2 |f|^2) to within 2 (d(fx) + d(fy)) (`_gaussian_transfer_bound`;
+    |a^2 - b^2| <= 2 |a - b| on [0, 1]). The reference itself scores 0."""
+    n = 128
+    yy, xx = np.mgrid[0:n, 0:n].astype(float)
+    kx, ky = k
+    y = 0.5 + 0.2 * np.cos(2 * np.pi * (kx * xx + ky * yy) / n + 0.3) + 0.1 * np.cos(2 * np.pi * (ky * xx + kx * yy) / n + 1.1)
+    ref = np.repeat(y[..., None], 3, axis=-1)
+    frame = ndi.gaussian_filter(ref, (sigma, sigma, 0), mode="wrap")
+    full = np.ones((n, n), bool)
+    fx, fy = kx / n, ky / n
+    want = 1.0 - np.exp(-4 * np.pi ** 2 * sigma ** 2 * (fx * fx + fy * fy))
+    tol = 2 * (_gaussian_transfer_bound(sigma, fx) + _gaussian_transfer_bound(sigma, fy)) + 1e-12
+    assert tol < 1e-3  # the bound is tight enough to test against
+    assert blur(frame, ref, full) == pytest.approx(want, abs=tol)
+    assert blur(ref, ref, full) == 0.0
+
+
+def test_added_aliasing_energy_scores_no_blur_and_offsets_none():
+    """Energy the reference lacks, added and nothing removed (the reference varies along x only,
+    the added "aliasing" along y only, in a low and the top band): blur 0 (to rounding), where
+    moire counts it and the old gradient ratio reads it as sharpness (negative). Added to a
+    Gaussian-blurred frame it offsets none of the loss: blur stays 1 - H^2."""
+    n = 128
+    ref = _stripes(n, [(0.2, 24, 0.4)], "x")
+    alias = _stripes(n, [(0.15, 50, 0.0), (0.1, 3, 1.0)], "y") - 0.5
+    full = np.ones((n, n), bool)
+    assert blur(ref + alias, ref, full) <= 1e-12
+    assert moire_energy(ref + alias, ref, full) > 0.5 and blur_magnified(ref + alias, ref, full) < -0.5
+    sigma, f = 1.0, 24 / n
+    blurred = ndi.gaussian_filter(ref, (sigma, sigma, 0), mode="wrap")
+    want = 1.0 - np.exp(-4 * np.pi ** 2 * sigma ** 2 * f * f)
+    tol = 4 * _gaussian_transfer_bound(sigma, f) + 1e-12
+    assert blur(blurred, ref, full) == pytest.approx(want, abs=tol)
+    assert blur(blurred + alias, ref, full) == pytest.approx(blur(blurred, ref, full), abs=1e-12)
+    assert blur_magnified(blurred + alias, ref, full) < 0 < want  # the old measure: the aliasing cancels the loss
+
+
+def test_blur_is_undefined_only_where_nothing_can_be_measured():
+    """NaN, with the reason, where the set has no pair of neighbouring pixels or the reference is
+    flat over it; a flat frame against a detailed reference is 1 (all lost)."""
+    from aliasing.metrics import nothing_to_measure
+
+    n = 32
+    ref = _stripes(n, [(0.2, 5, 0.0)], "x")
+    flat = np.full_like(ref, 0.5)
+    full = np.ones((n, n), bool)
+    assert blur(flat, ref, full) == pytest.approx(1.0)
+    assert np.isnan(blur(ref, flat, full))
+    assert nothing_to_measure(full, reference=flat)["blur"].startswith("the reference is flat")
+    isolated = (np.add.outer(np.arange(n), np.arange(n)) % 2 == 0)  # a checkerboard of pixels: no two are neighbours
+    assert np.isnan(blur(flat, ref, isolated))
+    assert nothing_to_measure(isolated, reference=ref)["blur"].startswith("no two neighbouring pixels")
+    assert "blur" not in nothing_to_measure(full, reference=ref)
 
 
 def test_flicker_is_zero_for_the_reference_itself_and_positive_for_noise():
@@ -118,3 +207,28 @@ def test_flip_is_zero_for_identical_frames_and_flip_evaluators_own_mean_otherwis
     assert np.isnan(flip(frame, ref, np.zeros((48, 64), bool)))
     worse = np.clip(ref + rng.normal(0, 0.2, ref.shape), 0, 1)
     assert flip(worse, ref) > flip(frame, ref)
+
+
+def test_trilinear_is_blurrier_than_aniso_on_the_default_study_at_80_and_89_degrees(tmp_path):
+    """The default study's grazing scenarios (studies/default.toml's scene and axes at obliquities
+    80 and 89, trilinear and aniso only): trilinear loses more of the reference's detail than aniso
+    in every scenario, by `blur` as by the magnified-cell `blur_magnified` that showed it first."""
+    import tomllib
+    from pathlib import Path
+
+    from aliasing.study.runner import run_study
+    from aliasing.study.spec import parse_study
+
+    root = Path(__file__).resolve().parents[1]
+    data = tomllib.loads((root / "studies" / "default.toml").read_text())
+    data["axes"]["obliquity"] = [80, 89]
+    data["filters"] = [{"name": "trilinear"}, {"name": "aniso"}]
+    data["metrics"] = {"compute": ["blur", "blur_magnified"], "repeats": 1}
+    df = run_study(parse_study(data, name="default_grazing", base=root / "studies"), tmp_path / "r", workers=1, progress=False)
+    scen = ["obliquity", "distance", "rotation"]
+    for col in ("blur", "blur_magnified"):
+        wide = df.pivot_table(index=scen, columns="filter", values=col)
+        assert len(wide) == 2 * len(data["axes"]["distance"]) * len(data["axes"]["rotation"]) and wide.notna().all().all()
+        assert (wide["trilinear"] > wide["aniso"]).all(), (col, wide)
+    means = df.groupby(["obliquity", "filter"])["blur"].mean().unstack()
+    assert (means["trilinear"] > 1.5 * means["aniso"]).all(), means  # measurably, not by a hair

@@ -17,7 +17,8 @@ def report(tmp_path_factory):
     study = parse_study({
         "axes": {"distance": [2.0, 6.0], "obliquity": [0.0, 75.0], "rotation": [0.0], "texture_size": [64], "checks": [8], "resolution": [48]},
         "filters": [{"name": n} for n in ("point", "bilinear", "mip_nearest", "trilinear", "rip", "aniso", "ewa", "sat", "reference")],
-        "metrics": {"compute": ["aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "flicker"], "repeats": 1, "flicker_frames": 2},
+        "metrics": {"compute": ["aliasing_error", "moire", "blur", "blur_magnified", "rmse", "psnr", "ssim", "flicker"], "repeats": 1,
+                    "flicker_frames": 2},
     }, name="tiny")
     run_study(study, tmp / "results", workers=1, progress=False)
     out = tmp / "reports" / "tiny.html"
@@ -97,8 +98,9 @@ def test_report_opens_its_interactive_views_in_chromium(report, tmp_path):
 def test_report_blanks_are_hatched_not_zero(report):
     """The issue's two blanks, in the fixture's study: no under-sampled pixel facing the plane
     (aliasing error at obliquity 0, every distance) and no resolvable one at the farthest distance
-    facing it (blur at 6, 0). The table holds NaN with the pixel count 0 and a note; the heatmaps
-    hatch those cells "n/a" with the note's reason, never a number; the findings count them."""
+    facing it (blur_magnified at 6, 0; blur, over every pixel, is defined there). The table holds
+    NaN with the pixel count 0 and a note; the heatmaps hatch those cells "n/a" with the note's
+    reason, never a number; the findings count them."""
     from matplotlib.patches import Rectangle
 
     from aliasing.report import figures as F
@@ -109,9 +111,10 @@ def test_report_blanks_are_hatched_not_zero(report):
     facing, far = df[df["obliquity"] == 0], df[(df["obliquity"] == 0) & (df["distance"] == df["distance"].max())]
     assert facing["aliasing_error"].isna().all() and (facing["undersampled_px"] == 0).all()
     assert facing["notes"].str.contains("aliasing_error: NaN, no under-sampled pixel").all()
-    assert far["blur"].isna().all() and (far["resolvable_px"] == 0).all() and far["notes"].str.contains("blur: NaN, no resolvable").all()
+    assert far["blur_magnified"].isna().all() and (far["resolvable_px"] == 0).all()
+    assert far["notes"].str.contains("blur_magnified: NaN, no resolvable").all() and df["blur"].notna().all()
     dist, obl = sorted(df["distance"].unique()), sorted(df["obliquity"].unique())
-    for metric, blank in (("aliasing_error", [(0, j) for j in range(len(dist))]), ("blur", [(0, len(dist) - 1)])):
+    for metric, blank in (("aliasing_error", [(0, j) for j in range(len(dist))]), ("blur_magnified", [(0, len(dist) - 1)])):
         fig = F.heatmaps(df, metric, "viridis")
         for ax in [a for a in fig.axes if a.get_title()]:
             at = {(round(t.get_position()[1]), round(t.get_position()[0])): t.get_text() for t in ax.texts}
@@ -123,7 +126,7 @@ def test_report_blanks_are_hatched_not_zero(report):
         assert "hatched n/a" in note and ("no under-sampled pixel" if metric == "aliasing_error" else "no resolvable pixel") in note
     html = report.read_text()
     assert f"Aliasing error is undefined in {len(dist)} of {len(dist) * len(obl)} scenarios" in html
-    assert f"Blur is undefined in 1 of {len(dist) * len(obl)} scenarios" in html
+    assert f"Blur magnified is undefined in 1 of {len(dist) * len(obl)} scenarios" in html and "Blur is undefined" not in html
 
 
 def test_report_showcase_is_large_with_its_rule_and_crop(report):

@@ -68,13 +68,13 @@ def test_eligible_is_the_stated_margin_of_the_best_aliasing_error():
 
 
 def grazing_table():
-    """Two grazing obliquities. At 89: "alias" is fastest and has the least |blur| (its aliased
-    detail cancels the measure) but aliases; "gl:trilinear" (a peer) and "mid" are on the front;
+    """Two grazing obliquities. At 89: "alias" is fastest and has the least blur (it keeps all the
+    detail, aliased) but aliases; "gl:trilinear" (a peer) and "mid" are on the front;
     "slowbad" is slower than mid and worse, off the front; "best" has the least aliasing error."""
     cells = []
     for o in (80, 89):
         k = 1.0 if o == 89 else 2.0  # at 80 the errors are twice those at 89 (ratios unchanged)
-        cells += [("alias", 4, o, 0, 0.44 * k, -0.0004, 0.30, 0.5),
+        cells += [("alias", 4, o, 0, 0.44 * k, 0.0004, 0.30, 0.5),
                   ("gl:trilinear", 4, o, 0, 0.20 * k, 0.30, 0.15, 1.0),
                   ("mid", 4, o, 0, 0.11 * k, 0.25, 0.10, 2.5),
                   ("slowbad", 4, o, 0, 0.30 * k, 0.40, 0.20, 5.0),
@@ -89,7 +89,7 @@ def test_least_blur_is_only_among_methods_within_the_aliasing_margin():
     assert r["aliasing"].names == ("best",)
     assert r["eligible"] == ("best",)  # 1.5 x 0.025 + 0.02 = 0.0575 < mid's 0.11
     assert r["blur"].name == "best" and r["rmse"].name == "best" and r["fastest"].name == "best"
-    # the raw |blur| winner is named as excluded, with its aliasing error against the best's
+    # the raw least-blur winner is named as excluded, with its aliasing error against the best's
     margin = [f for f in findings(grazing_table()) if f.kind == "margin" and f.data["obliquity"] == 89.0 and f.data["metric"] == "blur"]
     assert len(margin) == 1 and margin[0].data["excluded"] == "alias" and margin[0].data["winner"] == "best"
     assert f"its aliasing error is 0.440, {fmt_ratio(0.44 / 0.025)} that of best" in margin[0].text

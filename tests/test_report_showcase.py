@@ -61,3 +61,19 @@ def test_strip_takes_one_more_per_pixel_row():
     assert any(ax.get_ylabel() == "extra map" for ax in two.axes)
     titles = [ax.get_title() for ax in one.axes if ax.get_title()]
     assert titles[0].startswith("reference") and any(t.startswith("gl:peer\ncrop RMS error 0.000") for t in titles)
+
+
+def test_an_option_sweep_shows_each_label_with_its_own_options():
+    """Two entries of one filter (max_aniso 2 and 16): two showcase frames, each rendered with its
+    own options, not one frame under the method's name."""
+    from aliasing.report.showcase import agreement, render_showcase
+
+    study = {"scene": {"fov_y": 60.0, "plane_size": 40.0, "repeats": 20.0}, "textures": {},
+             "filters": [{"name": "aniso", "label": "aniso[max_aniso=2]", "options": {"max_aniso": 2.0}},
+                         {"name": "aniso", "label": "aniso[max_aniso=16]", "options": {"max_aniso": 16.0}}]}
+    scenario = {"distance": 4.0, "obliquity": 80.0, "rotation": 0.0, "texture_size": 64, "checks": 8, "resolution": 48}
+    show = render_showcase(study, scenario, ["aniso[max_aniso=2]", "aniso[max_aniso=16]"], resolution=48)
+    assert set(show.frames) == {"aniso[max_aniso=2]", "aniso[max_aniso=16]"} and not show.skipped
+    assert np.abs(show.frames["aniso[max_aniso=2]"] - show.frames["aniso[max_aniso=16]"]).max() > 0.01
+    assert show.methods["aniso[max_aniso=16]"] == "aniso"
+    agreement(show)  # labels resolve to their method

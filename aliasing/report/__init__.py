@@ -260,21 +260,22 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
         "pixel is under-sampled the metric is undefined and the panel says so (no point, not a 0).")
     add("heat_aliasing", F.heatmaps(df, "aliasing_error", "viridis"), "Aliasing error over distance x obliquity, per filter (shared "
         "scale); hatched cells are undefined (no under-sampled pixel), not perfect.")
-    add("heat_blur", F.heatmaps(df, "blur", "PuOr_r", centred=True), "Blur over distance x obliquity (0: as sharp as the reference; "
-        "below 0: extra, aliased detail); hatched cells are undefined (no check 2 px wide).")
-    add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other "
-        "(cells where either is undefined are not drawn).")
+    add("heat_blur", F.heatmaps(df, "blur", "magma_r", vmin=0.0), "Blur over distance x obliquity: the share of the reference's detail "
+        "(gradient energy, band by band up to Nyquist) the frame lacks; 0: as sharp as the reference, whatever it aliases; "
+        "hatched cells are undefined (nothing in the set to measure).")
+    add("aliasing_vs_blur", F.aliasing_vs_blur(df), "Every cell's aliasing error against its blur: a filter trades one for the other, "
+        "and the best sit nearest the origin (cells where either is undefined are not drawn).")
     add("accuracy_vs_time", F.accuracy_vs_time(df), "Mean error against mean shading time per viewing regime, and over every scenario "
         f"(right), on log axes (errors below {F.ERROR_FLOOR:g}, an exact method's, drawn at {F.ERROR_FLOOR:g}); the dashed line joins "
         "the Pareto front of the means (labelled), faint points are the single cells.")
     add("storage", F.storage_bars(df), "Storage measured from the arrays, beside 1, 4/3 (MIP) and 4 (RIP).")
 
-    shown = sorted({methods[n] for n in names}, key=F.method_rank)
+    shown = sorted(dict.fromkeys(names), key=lambda n: F.method_rank(methods[n]))  # labels: an option sweep shows each
     show = render_showcase(study, scenario, shown, background=REPORT_BACKGROUND)
     at = df.copy()
     for c, v in scenario.items():
         at = at[at[c] == v]
-    errors = {m: float(at[at["method"] == m]["aliasing_error"].mean()) for m in shown if (at["method"] == m).any()}
+    errors = {m: float(at[at["filter"] == m]["aliasing_error"].mean()) for m in shown if (at["filter"] == m).any()}
     grid_cols = 2 if len(show.frames) + 1 in (2, 4) else 3  # the reference and the methods in full rows where that is possible
     add("showcase", F.showcase_frames(show, errors, cols=grid_cols), "The showcase frames, cut to the surface, each method's aliasing error in this "
         "scenario from the results table in its title; the orange box is the crop below.")
@@ -308,7 +309,7 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
                         "eligible": ", ".join(r["eligible"]) if r["defined"] else "all (aliasing error undefined here)",
                         "blur": _winner_text(r.get("blur")), "rmse": _winner_text(r.get("rmse")),
                         "fast": _winner_text(r["fastest"], fmt_ms)})
-    cols = [c for c in ("aliasing_error", "moire", "blur", "rmse", "ssim", "flip", "flicker", "mean_lod", "texels_per_pixel", "storage_ratio",
+    cols = [c for c in ("aliasing_error", "moire", "blur", "blur_magnified", "rmse", "ssim", "flip", "flicker", "mean_lod", "texels_per_pixel", "storage_ratio",
                         "time_shade_s") if c in cand.columns]
     n_scen = cand.groupby(A._scen_cols(cand), dropna=False).ngroups
     counts = {c: A.method_means(cand, c)[1] for c in cols}
@@ -349,7 +350,7 @@ def _build(df, study, fig_name, figdir, F, t0, jinja2, pareto_table) -> str:
              "showcase": showcase_rule, "win": f"{A.WIN_REL:.0%}"}
     show_info = {"resolution": show.resolution, "scenario": _scenario_text(scenario, df), "study_resolution": scenario.get("resolution"), "box": show.box,
                  "skipped": show.skipped, "spread": spread,
-                 "storage": {m: closed_form(m) for m in shown}, "agreement": agreement(show), "agree_within": AGREE_WITHIN}
+                 "storage": {m: closed_form(methods.get(m, m)) for m in shown}, "agreement": agreement(show), "agree_within": AGREE_WITHIN}
     # interior against edge pixels (aliasing.pixel_sets), where the study measured the edges too
     edge_cols = [c for c in ("aliasing_error", "rmse", "flip") if c in cand.columns and f"{c}_edges" in cand.columns]
     edge_table = [{"filter": n, "cells": [(_fmt_cell(c, A.method_means(cand, c)[0].get(n)), _fmt_cell(c, A.method_means(cand, f"{c}_edges")[0].get(n)))

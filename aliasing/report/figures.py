@@ -158,10 +158,11 @@ def _hatch(ax, i, j):
     ax.text(j, i, "n/a", ha="center", va="center", fontsize=7, color="#444", zorder=3)
 
 
-def heatmaps(df, metric, cmap, centred=False):
+def heatmaps(df, metric, cmap, centred=False, vmin=None):
     """One heatmap per method of ``metric`` over distance x obliquity (the first slice of the
     other axes); undefined cells (NaN: nothing to measure) are hatched "n/a" and the figure's
-    footnote says why (from the rows' notes)."""
+    footnote says why (from the rows' notes). ``vmin``: the scale's low end (default the least
+    value; a measure bounded below, such as blur's 0, reads against its bound)."""
     names = [n for n in filters_in(df) if n != "reference"]
     base = first_slice(df, ["rotation", "texture_size", "checks", "resolution"])
     base = base[base["filter"].isin(names)]
@@ -172,7 +173,7 @@ def heatmaps(df, metric, cmap, centred=False):
     if not len(vals):
         vals = np.zeros(1)
     lim = float(np.max(np.abs(vals))) or 1.0 if centred else None
-    vmin, vmax = (-lim, lim) if centred else (float(vals.min()), float(vals.max()))
+    vmin, vmax = (-lim, lim) if centred else (float(vals.min()) if vmin is None else float(vmin), float(vals.max()))
     cols = min(4, len(names))
     rows = int(np.ceil(len(names) / cols))
     fig, axes = plt.subplots(rows, cols, figsize=(2.6 * cols, 2.3 * rows + 0.3), squeeze=False, constrained_layout=True)
@@ -216,7 +217,7 @@ def aliasing_vs_blur(df):
         g = df[df["filter"] == n]
         ax.scatter(g["blur"], g["aliasing_error"], s=18, alpha=0.75, color=colour_of(n, names), marker=marker_of(n, names), label=n)
     ax.axvline(0, color="#999", lw=0.8)
-    ax.set_xlabel("blur (1 - gradient energy / reference's; < 0: extra, aliased detail)")
+    ax.set_xlabel("blur: share of the reference's detail the frame lacks\n(gradient energy, band by band up to Nyquist)")
     ax.set_ylabel("aliasing error (RMS where under-sampled)")
     ax.set_title("the trade-off: aliasing against blur, every cell")
     ax.legend(loc="center left", bbox_to_anchor=(1.02, 0.5))

@@ -123,7 +123,7 @@ def _margin_findings(df, summary=None) -> list:
         g = g[g["obliquity"] == o]
         alias = A.method_means(g, "aliasing_error")[0]
         best_alias = row["aliasing"]
-        for metric, word in (("blur", "least |blur|"), ("rmse", "least RMS error")):
+        for metric, word in (("blur", "least blur"), ("rmse", "least RMS error")):
             if metric not in g.columns or row.get(metric) is None:
                 continue
             raw = A.best_of(A.method_means(g, metric)[0], A._direction(metric))
@@ -220,10 +220,10 @@ def _blank_findings(df) -> list:
     per = d.drop_duplicates(scen)
     axes = {c: d[c].nunique() for c in scen}
     out = []
-    for metric in ("aliasing_error", "blur"):
+    for metric in ("aliasing_error", "blur", "blur_magnified"):
         if metric not in d.columns:
             continue
-        why = per["notes"].map(lambda n: A.undefined_why(n, metric))
+        why = per["notes"].map(lambda n, metric=metric: A.undefined_why(n, metric))
         empty = per[why.notna()]
         if not len(empty):
             continue

@@ -57,7 +57,7 @@ class StripRow:
 
 @dataclass
 class Showcase:
-    """The showcase scenario's frames: ``frames`` {method: (H, W, 3) linear light}, the reference,
+    """The showcase scenario's frames: ``frames`` {label: (H, W, 3) linear light}, the reference,
     the coverage mask, ``maps`` {title: (array, cmap)} of the filters' diagnostics, the crop ``box``
     (r0, r1, c0, c1), ``skipped`` {method: why} for the table's methods that cannot be rendered
     here (frames made elsewhere, peers), and the resolution."""
@@ -72,6 +72,8 @@ class Showcase:
     skipped: dict = field(default_factory=dict)
     fragments: object = None
     scene: object = None
+    #: label -> method, for the labels of option sweeps (``aniso[max_aniso=4]`` -> ``aniso``)
+    methods: dict = field(default_factory=dict)
 
     def crop(self, image):
         r0, r1, c0, c1 = self.box
@@ -123,7 +125,7 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
     ``resolution`` (default: the larger of `SHOWCASE_MIN_RESOLUTION` and the study's), rasterized
     once, the reference and every method of ``methods`` that `aliasing.render.render` knows shaded
     from those fragments (with their diagnostics), and the crop where they differ most."""
-    from aliasing.filters import FilterOptions
+    from aliasing.filters import FilterDescriptor, FilterOptions
     from aliasing.methods import describe
     from aliasing.plan import Plan, make_plan
     from aliasing.render import method_names, render
@@ -134,7 +136,11 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
     scene = parse_scene(scenario_data(study["scene"], scenario, resolution=res, background=background, textures=study.get("textures")),
                         source="<report showcase>")
     known = set(method_names())
-    names = [m for m in methods if m in known and m != "reference"]
+    # a label of the study's (an option sweep: aniso[max_aniso=4]) names its method and options
+    specs = {(f.get("label") or f.get("name")): (f.get("name"), f.get("options") or {}) for f in study.get("filters") or []
+             if isinstance(f, dict) and isinstance(f.get("name"), str)}
+    method_of = {m: specs.get(m, (m, {}))[0] for m in methods}
+    names = [m for m in methods if method_of[m] in known and method_of[m] != "reference"]
     plugged = {f: p for p in study.get("plugins") or [] if isinstance(p, dict) for f in p.get("filters", [])}
 
     def why(m):
@@ -145,22 +151,35 @@ def render_showcase(study: dict, scenario: dict, methods, *, resolution: int | N
         return (f"a plug-in filter that is not installed here (the study loaded it from {where}; make it available, or name it "
                 f"with --plugin, and write the report again)")
 
-    skipped = {m: why(m) for m in methods if m not in known}
+    skipped = {m: why(method_of[m]) for m in methods if method_of[m] not in known}
     # one rasterization with what every method shown needs (the Jacobian for the footprint filters)
-    plan = Plan.union([make_plan(scene, filter_name=n, diagnostics=True) for n in names + ["reference"]])
+    plan = Plan.union([make_plan(scene, filter_name=method_of.get(n, n), diagnostics=True) for n in names + ["reference"]])
     first = render(scene, filter_name="reference", plan=plan)
     frags, ref = first.fragments, first.image
     frames, maps = {}, {}
     for n in names:
-        frame = render(scene, filter_name=n, options=FilterOptions(), fragments=frags, diagnostics=True)
+        method, given = method_of[n], specs.get(n, (n, {}))[1]
+        desc = describe(method)
+        options = (FilterOptions.from_mapping(_plain_options(given), where=f"the study's options of {n}",
+                                              descriptor=desc if isinstance(desc, FilterDescriptor) else None)
+                   if given else FilterOptions())
+        frame = render(scene, filter_name=method, options=options, fragments=frags, diagnostics=True)
         frames[n] = frame.image
-        for key, title, cmap in describe(n).maps:  # every per-pixel map the method's descriptor declares (a peer's: none)
+        for key, title, cmap in describe(method).maps:  # every per-pixel map the method's descriptor declares (a peer's: none)
             img = np.full(frags.shape, np.nan)
             v = np.asarray(frame.diagnostics[key], float)
             img[frags.mask] = np.log2(np.clip(v, 1, 1e6)) if "log2" in title else v
-            maps[title] = (img, cmap)
+            maps[title if n == method else f"{title} ({n})"] = (img, cmap)
     box = differ_most(frames, ref, frags.mask)
-    return Showcase(scenario, res, ref, frags.mask, frames, maps, box, skipped, frags, scene)
+    return Showcase(scenario, res, ref, frags.mask, frames, maps, box, skipped, frags, scene, method_of)
+
+
+def _plain_options(recorded: dict) -> dict:
+    """A study.json filter's options as `FilterOptions.from_mapping` takes them: the shared fields
+    away from nothing, and its own options from the recorded ``params`` pairs."""
+    out = {k: v for k, v in recorded.items() if k != "params"}
+    out.update({k: v for k, v in recorded.get("params") or ()})
+    return out
 
 
 def difference_row(show: Showcase) -> StripRow:
@@ -214,7 +233,7 @@ def agreement(show: Showcase) -> list[dict]:
     m = show.mask
     out = []
     for n, frame in show.frames.items():
-        ours = getattr(describe(n), "closest", "")
+        ours = getattr(describe(show.methods.get(n, n)), "closest", "")
         if not ours or ours == n or ours not in show.frames or not m.any():
             continue
         d = np.abs(frame[m] - show.frames[ours][m]).max(axis=1)

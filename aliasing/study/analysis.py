@@ -76,7 +76,7 @@ REGIMES = (("facing", 0.0, 30.0), ("oblique", 30.0, 75.0), ("grazing", 75.0, flo
 
 #: A single-metric winner ("least blur", "fastest") is chosen only among the methods whose mean
 #: aliasing error is at most ALIAS_MARGIN[0] x the best + ALIAS_MARGIN[1]: a method that aliases
-#: can look sharp (its aliased detail cancels the blur measure) or fast, but is no answer.
+#: can look sharp (it keeps all the energy the blur measure counts) or fast, but is no answer.
 #: 0.02 absolute (2% of the checker's contrast, RMS) keeps a near-zero best (an exact filter in one
 #: scenario) from excluding every other method.
 ALIAS_MARGIN = (1.5, 0.02)
