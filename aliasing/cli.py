@@ -215,7 +215,10 @@ def _view(args) -> int:
 
 
 def _check(args) -> int:
-    from aliasing.study.check import check_baseline_target, compare, format_text, junit_xml, load_tolerances, results_csv, write_baseline
+    import dataclasses
+
+    from aliasing.study.check import (check_baseline_target, compare, effective_tolerances, format_text, junit_xml, load_tolerances,
+                                      pinned_path, pinned_tolerances, results_csv, write_baseline)
     from aliasing.study.runner import load_results
 
     if args.junit:
@@ -224,13 +227,20 @@ def _check(args) -> int:
         check_baseline_target(args.results, args.baseline)
     results = load_results(args.results)
     fresh = args.update_baseline and not Path(args.baseline).exists()
+    if not fresh and not Path(args.baseline).exists():
+        raise AliasingError(f"--baseline: no baseline at {args.baseline!r}; take one from these results with "
+                            f"`aliasing check {args.results} --baseline {args.baseline} --update-baseline`")
     baseline = None if fresh else load_results(args.baseline)
-    tolerances = load_tolerances(args.results)
+    pinned = None if fresh else pinned_tolerances(args.baseline)
+    tolerances, loosened = effective_tolerances(load_tolerances(args.results), pinned)
     cmp = None
     if fresh:
         print(f"aliasing check: no baseline at {args.baseline} yet: nothing to compare", file=sys.stderr)
     else:
+        if pinned is not None:
+            print(f"aliasing check: tolerances pinned with the baseline ({pinned_path(args.baseline)})", file=sys.stderr)
         cmp = compare(results, baseline, tolerances)
+        cmp = dataclasses.replace(cmp, problems=tuple(cmp.problems) + tuple(loosened))
         print(format_text(cmp, results=str(args.results), baseline=str(args.baseline), strict=args.strict,
                           accepting=args.update_baseline), file=sys.stderr)
         if args.json:
@@ -241,18 +251,21 @@ def _check(args) -> int:
             write_atomic(args.junit, junit_xml(cmp, args.strict))
     if args.update_baseline:
         dst = write_baseline(args.results, args.baseline, results)
-        print(f"aliasing check: baseline {dst} written from {results_csv(args.results)} ({len(results)} cells); "
-              f"commit it to pin these numbers", file=sys.stderr)
+        print(f"aliasing check: baseline {dst} written from {results_csv(args.results)} ({len(results)} cells), its tolerances in "
+              f"{pinned_path(dst)}; commit both to pin these numbers", file=sys.stderr)
         return 0
     return cmp.exit_code(args.strict)
 
 
 def _export(args) -> int:
-    from aliasing.interchange import export_scene
+    from aliasing.interchange import empty_objects, export_scene, scene_inputs
     from aliasing.scene import load_scene
 
     scene = load_scene(args.scene)
-    files = export_scene(scene, args.output)
+    files = export_scene(scene, args.output, inputs=scene_inputs(args.scene))
+    for k in empty_objects(scene):
+        print(f"aliasing export: note: objects[{k}] has no triangles and is left out (it draws nothing; glTF forbids "
+              f"an empty mesh)", file=sys.stderr)
     print(f"exported {args.scene} -> {args.output}: {', '.join(str(Path(f).relative_to(args.output)) for f in files)} "
           f"(conventions in camera.json)", file=sys.stderr)
     return 0
@@ -260,12 +273,21 @@ def _export(args) -> int:
 
 def _score(args) -> int:
     import json
+    import math
+
+    from aliasing.errors import OutputError
 
     from aliasing.interchange import score_frame
     from aliasing.scene import load_scene
 
     scene = load_scene(args.scene)
     if args.json:
+        from aliasing.interchange import same_file, scene_inputs
+
+        for i in [Path(args.frame), *scene_inputs(args.scene)]:
+            if same_file(args.json, i):
+                raise OutputError(f"--json {args.json!r} is an input of this command ({str(i)!r}); writing it would destroy "
+                                  f"that file: choose another --json file")
         check_output(Path(args.json), "--json")
     sc = score_frame(scene, args.frame, check=not args.no_check)
     print(f"scored {args.frame} against the reference of {args.scene}: {sc.alignment.message}", file=sys.stderr)
@@ -275,8 +297,14 @@ def _score(args) -> int:
     if args.json:
         from aliasing.atomic import write_atomic
 
-        write_atomic(args.json, json.dumps({"scene": str(args.scene), "frame": str(args.frame), "metrics": sc.metrics, **sc.pixels,
-                                            "alignment": sc.alignment.verdict, "notes": sc.notes}, indent=1))
+        # strict JSON (RFC 8259 has no NaN or Infinity): a metric without a finite value is null, its note says why
+        metrics = {k: (v if math.isfinite(v) else None) for k, v in sc.metrics.items()}
+        notes = dict(sc.notes)
+        for k, v in sc.metrics.items():
+            if math.isinf(v) and k not in notes:
+                notes[k] = f"{v:+} (JSON has no infinity; e.g. the PSNR of a frame equal to the reference)"
+        write_atomic(args.json, json.dumps({"scene": str(args.scene), "frame": str(args.frame), "metrics": metrics, **sc.pixels,
+                                            "alignment": sc.alignment.verdict, "notes": notes}, indent=1, allow_nan=False))
     return 0
 
 

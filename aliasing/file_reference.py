@@ -206,7 +206,7 @@ SCENE = (
     ) + _PLACEMENT, variant="cube", selector="type"),
     Section("objects[]", (
         _TYPE, _TEXTURE,
-        Key("path", "string", REQUIRED, "an OBJ, PLY or STL mesh file (relative to this file)"),
+        Key("path", "string", REQUIRED, "an OBJ, PLY or STL mesh file (relative to this file); without a proxy, an OBJ whose faces all have vt"),
     ) + _PROXY + _PLACEMENT, variant="file", selector="type"),
     Section("render", (
         Key("filter", "string", Computed("", "aliasing.file_reference:default_filter"), "the method that shades the textures",

@@ -23,7 +23,8 @@ class PackageCacheLocator:
     the package and the digest of its kernel closure (`aliasing.sources.kernel_digest`), and
     uses that digest as the freshness stamp: an edit anywhere in the closure compiles anew, an
     identical checkout anywhere reuses the cache. The folder is under ``NUMBA_CACHE_DIR`` when set,
-    else the module's ``__pycache__``; a file outside the package is left to numba's locators.
+    else the module's ``__pycache__``; a loaded plug-in's folder is keyed the same way, a file
+    elsewhere is left to numba's locators.
     """
 
     def __init__(self, py_func, py_file, digest: str, folder: str):
@@ -59,8 +60,12 @@ class PackageCacheLocator:
         digest = kernel_digest(py_file)
         if digest is None:
             return None
-        rel = Path(py_file).resolve().relative_to(PACKAGE_DIR).with_suffix("")
-        name = "aliasing-" + "-".join(rel.parts) + "-" + digest[:16]
+        path = Path(py_file).resolve()
+        try:
+            name = "aliasing-" + "-".join(path.relative_to(PACKAGE_DIR).with_suffix("").parts)
+        except ValueError:  # a plug-in's kernel (its folder is a code root)
+            name = "plugin-" + path.stem
+        name += "-" + digest[:16]
         base = config.CACHE_DIR or os.path.join(os.path.dirname(os.path.abspath(py_file)), "__pycache__")
         self = cls(py_func, py_file, digest, os.path.join(base, name))
         try:

@@ -97,7 +97,8 @@ def parse_method(name) -> Method:
         raise FilterError(broken[name])
     valid = method_names()
     raise FilterError(f"unknown method {name!r}{suggest(name, valid) if isinstance(name, str) else ''}; valid: {', '.join(valid)} "
-                      f"(peers take modes after the prefix: {'; '.join(f.grammar for f in _FAMILIES.values())})")
+                      f"(peers take modes after the prefix: {'; '.join(f.grammar for f in _FAMILIES.values())}; a plug-in "
+                      f"filter: name its file with --plugin FILE or in the file's plugins = [...])")
 
 
 def unknown_message(name) -> str:

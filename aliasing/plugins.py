@@ -29,6 +29,8 @@ from pathlib import Path
 
 from aliasing.errors import PluginError
 
+_PACKAGE_DIR = Path(__file__).resolve().parent
+
 __all__ = ["Plugin", "load_plugin", "load_plugins", "loaded_plugins", "plugin_records", "worker_payload", "install_payload"]
 
 
@@ -77,19 +79,60 @@ def _is_path(spec: str) -> bool:
     return spec.endswith(".py") or "/" in spec or "\\" in spec
 
 
-def _registered() -> set:
+def _registered() -> dict:
+    """{name: descriptor} now (`_new_since` compares by identity: a file loaded again registers
+    the same names anew)."""
     from aliasing.filters.registry import descriptors
 
-    return set(descriptors())
+    return descriptors()
 
 
-def _one_line(e: BaseException) -> str:
+def _new_since(before: dict) -> set:
+    return {n for n, d in _registered().items() if before.get(n) is not d}
+
+
+def _families() -> dict:
+    from aliasing.methods import families
+
+    return families()
+
+
+def _families_added(before: dict) -> bool:
+    """Whether a peer family was registered (or replaced) since ``before`` (a plug-in may bring one)."""
+    now = _families()
+    return any(before.get(k) is not v for k, v in now.items())
+
+
+def _one_line(e: BaseException, files=()) -> str:
+    """The error in one line, with the line of the plug-in's own code where it happened: the
+    deepest frame in one of ``files`` (a SyntaxError's own position), else the deepest frame
+    outside this package."""
     where = ""
-    tb = e.__traceback__
-    while tb is not None:  # the deepest frame in the plug-in's own file
-        where = f" (line {tb.tb_lineno} of {Path(tb.tb_frame.f_code.co_filename).name})"
-        tb = tb.tb_next
-    return f"{type(e).__name__}: {' '.join(str(e).split())}{where}"
+    if isinstance(e, SyntaxError) and e.filename:
+        where = f" (line {e.lineno} of {Path(e.filename).name})"
+    else:
+        own = {str(Path(f).resolve()) for f in files}
+        tb, outside = e.__traceback__, ""
+        while tb is not None:
+            name = tb.tb_frame.f_code.co_filename
+            try:
+                resolved = str(Path(name).resolve())
+            except (OSError, ValueError):
+                resolved = name
+            if resolved in own:
+                where = f" (line {tb.tb_lineno} of {Path(name).name})"
+            elif not resolved.startswith(str(_PACKAGE_DIR)) and not name.startswith("<frozen"):
+                outside = f" (line {tb.tb_lineno} of {Path(name).name})"
+            tb = tb.tb_next
+        where = where or outside
+    text = e.msg if isinstance(e, SyntaxError) and e.msg else str(e)
+    return f"{type(e).__name__}: {' '.join(text.split())}{where}"
+
+
+def _registered_nothing(where: str, what: str, text: str) -> PluginError:
+    hint = (" (it defines a FilterDescriptor: end it with `register_filter(DESCRIPTOR)`, from aliasing.filters)"
+            if "FilterDescriptor(" in text else "; a plug-in registers its filters when imported, with aliasing.filters.register_filter")
+    return PluginError(f"{where}: {what} registered no filter{hint}")
 
 
 def _module_name(path: Path) -> str:
@@ -111,6 +154,9 @@ def _exec_file(module_name: str, path: Path, text: str):
     module.__file__ = str(path)
     if str(path.parent) not in sys.path:  # its own helper modules beside it import as they would from a script
         sys.path.append(str(path.parent))
+    from aliasing.sources import add_code_root
+
+    add_code_root(path.parent)  # its folder's modules are its code (fingerprints, numba's cache keys)
     sys.modules[module_name] = module
     try:
         exec(compile(text, str(path), "exec"), module.__dict__)
@@ -127,11 +173,14 @@ def load_plugin(spec: str, *, base=None, where: str = "--plugin") -> Plugin:
     if not isinstance(spec, str) or not spec.strip():
         raise PluginError(f"{where}: a plug-in is a .py file or a module name (e.g. \"my_filters.py\" or \"pkg.filters\"), got {spec!r}")
     before = _registered()
-    if _is_path(spec):
+    families_before = _families()
+    if _is_path(spec) or Path(spec).is_dir():
         path = Path(spec).expanduser()
         if not path.is_absolute():
             path = Path(base or ".") / path
         path = path.resolve()
+        if path.is_dir():
+            raise PluginError(f"{where}: {spec!r} is a folder; give a .py file in it (a plug-in is a .py file or a module name)")
         if not path.is_file():
             rel = f" (relative paths are taken from {str(Path(base or '.').resolve())!r})" if not Path(spec).is_absolute() else ""
             raise PluginError(f"{where}: plug-in file {spec!r} does not exist{rel}; give the path of a .py file that calls register_filter")
@@ -147,8 +196,11 @@ def load_plugin(spec: str, *, base=None, where: str = "--plugin") -> Plugin:
         try:
             _exec_file(name, path, text)
         except Exception as e:
-            raise PluginError(f"{where}: plug-in file {str(path)!r} failed to import: {_one_line(e)}") from None
-        plugin = Plugin(spec, "file", name, str(path), sha, filters=tuple(sorted(_registered() - before)), root=str(path.parent),
+            raise PluginError(f"{where}: plug-in file {str(path)!r} failed to import: {_one_line(e, [path])}") from None
+        if not _new_since(before) and not _families_added(families_before):
+            sys.modules.pop(name, None)
+            raise _registered_nothing(where, f"plug-in file {str(path)!r}", text)
+        plugin = Plugin(spec, "file", name, str(path), sha, filters=tuple(sorted(_new_since(before))), root=str(path.parent),
                         text=text)
         _LOADED[str(path)] = plugin
         return plugin
@@ -164,12 +216,18 @@ def load_plugin(spec: str, *, base=None, where: str = "--plugin") -> Plugin:
     except Exception as e:
         raise PluginError(f"{where}: plug-in module {spec!r} failed to import: {_one_line(e)}") from None
     file = getattr(module, "__file__", "") or ""
+    from aliasing.filters.registry import descriptors
+
+    already = [n for n, d in descriptors().items() if d.module == spec or d.module.startswith(spec + ".")]  # imported before
+    if not _new_since(before) and not already and not _families_added(families_before):
+        text = Path(file).read_text(encoding="utf-8", errors="replace") if file and Path(file).is_file() else ""
+        raise _registered_nothing(where, f"plug-in module {spec!r}", text)
     dist, version = _distribution(spec)
     root = ""
     if file:
         top = importlib.import_module(spec.split(".")[0])
         root = str(Path(top.__file__).resolve().parent) if getattr(top, "__path__", None) else str(Path(file).resolve().parent)
-    plugin = Plugin(spec, "module", spec, file, _sha(file), dist, version, tuple(sorted(_registered() - before)), root)
+    plugin = Plugin(spec, "module", spec, file, _sha(file), dist, version, tuple(sorted(_new_since(before) | set(already))), root)
     _LOADED[spec] = plugin
     return plugin
 
@@ -248,13 +306,21 @@ def _entry_point_plugins() -> list:
     return out
 
 
+def _script_families() -> list:
+    """The peer families registered at run time (not the built-in ones)."""
+    from aliasing.methods import families
+    from aliasing.peers import FAMILIES
+
+    return [f for p, f in families().items() if FAMILIES.get(p) is not f]
+
+
 def worker_payload() -> bytes:
     """What a study's worker processes need to register this process's plug-in filters: the
-    plug-in files' text, the plug-in modules' names, and the filters registered from a script or
-    a notebook (by value); a filter that cannot be sent is refused in one line."""
+    plug-in files' text, the plug-in modules' names, and the filters and peer families registered
+    from a script, a notebook or a module it imported (by value: cloudpickle sends a function of
+    an importable module by reference, one of a script or a cell by value); one that cannot be
+    sent is refused in one line."""
     import cloudpickle
-
-    from aliasing.sources import module_origin as _origin
 
     files, modules, by_value = [], [], []
     for p in _LOADED.values():
@@ -262,40 +328,46 @@ def worker_payload() -> bytes:
             files.append((p.module, p.file, p.text))
         else:
             modules.append(p.spec)
-    for name, d in _script_filters().items():
-        importable = d.module not in ("", "__main__", "__mp_main__") and _origin(d.module)[0] is not None
-        if importable:
-            modules.append(d.module)
-            continue
+    for name, d in list(_script_filters().items()) + [(f"{f.prefix}:", f) for f in _script_families()]:
         try:
             cloudpickle.dumps(d)
         except Exception as e:
-            raise PluginError(f"filter {name!r} was registered from {d.module or 'a script'} and cannot be sent to the study's "
-                              f"worker processes ({type(e).__name__}: {' '.join(str(e).split())}); put it in a .py file named in "
-                              f"the study's plugins (or --plugin), or run the study with workers=1") from None
+            raise PluginError(f"{'filter' if not name.endswith(':') else 'peer family'} {name!r} was registered from "
+                              f"{getattr(d, 'module', '') or 'a script'} and cannot be sent to the study's worker processes "
+                              f"({type(e).__name__}: {' '.join(str(e).split())}); put it in a .py file named in the study's "
+                              f"plugins (or --plugin), or run the study with workers=1") from None
         by_value.append(d)
     return cloudpickle.dumps({"files": files, "modules": list(dict.fromkeys(modules)), "descriptors": by_value})
 
 
 def install_payload(payload: bytes) -> None:
-    """Register, in this worker process, the plug-in filters of `worker_payload` (once per payload)."""
+    """Register, in this worker process, the plug-in filters of `worker_payload` (once per
+    payload); a plug-in file whose text changed since an earlier payload is run again."""
     key = hashlib.sha256(payload).hexdigest()
     if key in _INSTALLED_PAYLOAD:
         return
     import pickle
 
+    from aliasing.filters.descriptor import FilterDescriptor
     from aliasing.filters.registry import descriptors, register_filter
+    from aliasing.methods import register_family
 
     data = pickle.loads(payload)
     for module_name, file, text in data["files"]:
-        if module_name not in sys.modules:
+        sha = hashlib.sha256(text.encode()).hexdigest()
+        old = _LOADED.get(file)
+        if module_name not in sys.modules or old is None or old.sha256 != sha:
+            before = set(descriptors())
             _exec_file(module_name, Path(file), text)
-            sha = hashlib.sha256(text.encode()).hexdigest()
-            _LOADED[file] = Plugin(file, "file", module_name, file, sha, root=str(Path(file).parent), text=text)
+            filters = tuple(sorted(set(descriptors()) - before)) or (old.filters if old else ())
+            _LOADED[file] = Plugin(file, "file", module_name, file, sha, filters=filters, root=str(Path(file).parent), text=text)
     for module in data["modules"]:
         importlib.import_module(module)
     have = descriptors()
     for d in data["descriptors"]:
-        if have.get(d.name) is not d:
-            register_filter(d, replace=True)
+        if isinstance(d, FilterDescriptor):
+            if have.get(d.name) is not d:
+                register_filter(d, replace=True)
+        else:
+            register_family(d, replace=True)
     _INSTALLED_PAYLOAD.add(key)

@@ -126,14 +126,59 @@ def names_imported_by(source, module: str, is_package: bool = False, top_level: 
     return frozenset(names)
 
 
+#: Folders of code that counts as a method's own beside the package's: loaded plug-in files'
+#: folders (`add_code_root`); numba's cache keys their kernels by content too.
+CODE_ROOTS: list = []
+
+
+def add_code_root(folder) -> None:
+    """Count the modules in ``folder`` (a plug-in file's) as code: closures follow imports into
+    it and `kernel_digest` keys its kernels."""
+    d = Path(folder).resolve()
+    if d not in CODE_ROOTS:
+        CODE_ROOTS.append(d)
+
+
+@lru_cache(maxsize=1)
+def _installed_prefixes() -> tuple:
+    """The folders installed libraries live in (site-packages, the interpreter's prefixes)."""
+    import sysconfig
+
+    paths = {sysconfig.get_paths().get(k) for k in ("purelib", "platlib", "stdlib", "platstdlib")}
+    paths |= {sys.prefix, sys.base_prefix, sys.exec_prefix}
+    return tuple(sorted({Path(p).resolve() for p in paths if p}))
+
+
+def _inside(path: Path, dirs) -> bool:
+    """Whether ``path`` lies in one of ``dirs``, and not in an installed-libraries folder inside
+    that one (a virtual environment kept in a plug-in's project folder is not the plug-in)."""
+    for d in dirs:
+        if d == path.parent or d in path.parents:
+            if not any((e == path.parent or e in path.parents) and d in e.parents for e in _installed_prefixes()):
+                return True
+    return False
+
+
 def source_closure(roots, *, within=(), exclude=(), top_level: bool = False) -> dict:
     """{module name: file} of the modules ``roots`` (names) import, transitively, whose files lie
-    in this package's folder or one of the folders ``within``; modules named in ``exclude`` are
-    neither included nor followed; ``top_level``: only the imports run at import time."""
-    dirs = [PACKAGE_DIR] + [Path(d).resolve() for d in within]
+    in this package's folder, a plug-in's (`CODE_ROOTS`) or one of the folders ``within`` (a root
+    outside them still counts itself); modules named in ``exclude`` are neither included nor
+    followed; ``top_level``: only the imports run at import time. A name whose top-level package
+    lies outside those folders is not looked into (no third-party submodule is imported)."""
+    dirs = [PACKAGE_DIR] + list(CODE_ROOTS) + [Path(d).resolve() for d in within]
     out: dict[str, Path] = {}
     todo = list(roots)
+    asked = set(roots)
     seen = set(exclude) | set(KEY_MODULES)
+    tops: dict = {}
+
+    def top_inside(name: str) -> bool:
+        top = name.split(".")[0]
+        if top not in tops:
+            path, is_package = module_origin(top)
+            tops[top] = path is not None and _inside(path, dirs)
+        return tops[top]
+
     while todo:
         name = todo.pop()
         if name in seen:
@@ -141,11 +186,13 @@ def source_closure(roots, *, within=(), exclude=(), top_level: bool = False) -> 
         seen.add(name)
         if ":" in name:  # from X import Y: X counts unless Y is a module of its own
             base, _, attr = name.partition(":")
-            if module_origin(f"{base}.{attr}")[0] is None and base not in seen:
+            if top_inside(base) and module_origin(f"{base}.{attr}")[0] is None and base not in seen:
                 todo.append(base)
             continue
+        if name not in asked and not top_inside(name):
+            continue
         path, is_package = module_origin(name)
-        if path is None or path.suffix != ".py" or not any(d == path.parent or d in path.parents for d in dirs):
+        if path is None or path.suffix != ".py" or (name not in asked and not _inside(path, dirs)):
             continue
         out[name] = path
         todo.extend(sorted(set(_imported_names(path, name, is_package, top_level)) - seen))
@@ -166,20 +213,33 @@ def digest_files(files: dict) -> tuple[str, dict]:
 
 
 def kernel_digest(py_file) -> str | None:
-    """The digest of a package module's compiled-kernel closure: its file and every package module
-    it imports at import time, transitively (a compiled function reads only module-level names, and
-    numba inlines callees from other files into its cached machine code); None for a file outside
-    the package. `aliasing.jit.PackageCacheLocator` keys numba's on-disk cache by it."""
+    """The digest of a module's compiled-kernel closure: its file and every module of the package
+    or of its plug-in folder (`CODE_ROOTS`) it imports at import time, transitively (a compiled
+    function reads only module-level names, and numba inlines callees from other files into its
+    cached machine code); None for a file elsewhere. `aliasing.jit.PackageCacheLocator` keys
+    numba's on-disk cache by it."""
     path = Path(py_file).resolve()
+    if not _inside(path, [PACKAGE_DIR] + list(CODE_ROOTS)):
+        return None
+    return _kernel_digest(path, path.stat().st_mtime_ns, path.stat().st_size, tuple(CODE_ROOTS))
+
+
+def module_name_of(path: Path) -> str | None:
+    """The module name a package or plug-in file is imported as (None if it is not loaded)."""
+    for name, mod in list(sys.modules.items()):
+        f = getattr(mod, "__file__", None)
+        if f and Path(f).resolve() == path:
+            return name
     try:
         rel = path.relative_to(PACKAGE_DIR)
     except ValueError:
         return None
-    return _kernel_digest(path, rel, path.stat().st_mtime_ns)
+    parts = ("aliasing",) + rel.with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
 @lru_cache(maxsize=256)
-def _kernel_digest(path: Path, rel: Path, mtime_ns: int) -> str:
-    parts = ("aliasing",) + rel.with_suffix("").parts
-    module = ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
-    return digest_files(source_closure([module], top_level=True) or {module: path})[0]
+def _kernel_digest(path: Path, mtime_ns: int, size: int, roots: tuple) -> str:
+    module = module_name_of(path)
+    closure = source_closure([module], top_level=True) if module else {}
+    return digest_files(closure or {str(path): path})[0]

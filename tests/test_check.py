@@ -14,7 +14,7 @@ from aliasing.metrics import METRICS
 from aliasing.study.check import DIAGNOSTIC_TOLERANCE, compare, format_text, junit_xml, tolerance_for
 
 FILTERS = ("bilinear", "trilinear")
-METRIC_COLS = ("rmse", "psnr", "blur", "mean_lod")
+METRIC_COLS = ("rmse", "psnr", "blur_magnified", "mean_lod")
 
 
 def table() -> pd.DataFrame:
@@ -24,7 +24,7 @@ def table() -> pd.DataFrame:
         for d in (4.0, 8.0):
             for o in (0.0, 75.0):
                 rows.append({"distance": d, "obliquity": o, "rotation": 0.0, "filter": f, "method": f,
-                             "rmse": 0.05 + d / 1000 + o / 10000, "psnr": 25.0 + d, "blur": 0.1, "mean_lod": d / 4})
+                             "rmse": 0.05 + d / 1000 + o / 10000, "psnr": 25.0 + d, "blur_magnified": 0.1, "mean_lod": d / 4})
     return pd.DataFrame(rows)
 
 
@@ -76,10 +76,10 @@ def test_psnr_is_better_higher(delta, verdict):
 
 
 @pytest.mark.parametrize("value, verdict", [(-0.05, "better"), (0.2, "worse"), (-0.1, "changed")])
-def test_blur_is_better_near_zero(value, verdict):
+def test_blur_magnified_is_better_near_zero(value, verdict):
     res = table()
-    res.loc[at(res, "bilinear", 4.0, 0.0), "blur"] = value
-    assert METRICS["blur"].direction == "zero"
+    res.loc[at(res, "bilinear", 4.0, 0.0), "blur_magnified"] = value
+    assert METRICS["blur_magnified"].direction == "zero" and METRICS["blur"].direction == "lower"
     assert one_change(compare(res, table())).verdict == verdict
 
 
@@ -254,3 +254,27 @@ def test_study_tolerances_are_read_from_study_json(tmp_path, capsys):
     assert "study file [tolerances]" in capsys.readouterr().err
     assert main(["check", str(_write(tmp_path, "tight", res, {})), "--baseline", str(b)]) == 1
     capsys.readouterr()
+
+
+def test_the_baseline_pins_its_tolerances_and_the_results_cannot_loosen_them(tmp_path, capsys):
+    res = _write(tmp_path, "res", table(), tolerances={"rmse": 1e-6})
+    base = tmp_path / "b" / "base.csv"
+    assert main(["check", str(res), "--baseline", str(base), "--update-baseline"]) == 0
+    pinned = json.loads((tmp_path / "b" / "base.tolerances.json").read_text())
+    assert pinned["rmse"] == 1e-6 and pinned["psnr"] == 1e-6  # the study's, and the registry's default for the rest
+    moved = table()
+    moved["rmse"] = moved["rmse"] * 1.5
+    loose = _write(tmp_path, "loose", moved, tolerances={"rmse": 1e9})  # a change that also loosens its own check
+    capsys.readouterr()
+    assert main(["check", str(loose), "--baseline", str(base)]) == 1
+    err = capsys.readouterr().err
+    assert "loosens the tolerance of rmse from 1e-06" in err and "pinned with the baseline" in err
+    assert "rmse" in err and "worse" in err  # and compared with the pinned tolerance
+    assert main(["check", str(res), "--baseline", str(base)]) == 0  # the same tolerances: held
+
+
+def test_a_missing_baseline_says_how_to_take_one(tmp_path, capsys):
+    res = _write(tmp_path, "res", table())
+    assert main(["check", str(res), "--baseline", str(tmp_path / "nope.csv")]) == 2
+    err = capsys.readouterr().err
+    assert "no baseline at" in err and "--update-baseline" in err and len(err.strip().splitlines()) == 1

@@ -8,6 +8,7 @@ from __future__ import annotations
 import copy
 import dataclasses
 import json
+import tempfile
 import re
 import tomllib
 from pathlib import Path
@@ -23,13 +24,15 @@ from aliasing.study.spec import parse_study
 ROOT = Path(__file__).resolve().parents[1]
 STUDIES = ROOT / "studies"
 PNG = STUDIES / "textures" / "uv_grid.png"
-TEAPOT = STUDIES / "meshes" / "teapot.obj"
+#: an OBJ with texture coordinates (a file object without a proxy needs them), written once for these tests
+QUAD_OBJ = Path(tempfile.mkdtemp(prefix="aliasing-file-reference-")) / "quad.obj"
+QUAD_OBJ.write_text("v -1 -1 4\nv 1 -1 4\nv 1 1 4\nv -1 1 4\nvt 0 0\nvt 1 0\nvt 1 1\nvt 0 1\nf 1/1 2/2 3/3 4/4\n")
 ABSENT = object()
 
 TEXTURE_BASE = {"checker": {"kind": "checker", "size": 16, "checks": 4}, "file": {"kind": "file", "path": str(PNG)},
                 "skimage": {"kind": "skimage", "image": "brick"}}
 MESH = {"positions": [[-1, -1, 5], [1, -1, 5], [0, 1, 5]], "uvs": [[0, 0], [1, 0], [0.5, 1]], "triangles": [[0, 1, 2]]}
-OBJECT_BASE = {"mesh": MESH, "file": {"path": str(TEAPOT)}}
+OBJECT_BASE = {"mesh": MESH, "file": {"path": str(QUAD_OBJ)}}
 NEEDS_PROXY = ("method", "proxy_radius", "proxy_height", "proxy_translate")
 #: a valid value of each key whose default cannot be written down (required, or worked out by the parser)
 SAMPLES = {
@@ -43,7 +46,7 @@ SAMPLES = {
     ("scene", "objects[].uvs"): MESH["uvs"],
     ("scene", "objects[].triangles"): MESH["triangles"],
     ("scene", "objects[].proxy"): "sphere",
-    ("scene", "objects[].path"): str(TEAPOT),
+    ("scene", "objects[].path"): str(QUAD_OBJ),
     ("study", "filters[].name"): "trilinear",
     ("study", "tolerances.METRIC"): 1e-9,
     ("study", "textures.NAME"): {"kind": "skimage", "image": "brick"},

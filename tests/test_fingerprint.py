@@ -157,3 +157,40 @@ def test_a_peer_fingerprint_names_its_library_and_its_driver():
     assert "aliasing/peers/gl.py" in fp.files and "<moderngl>" in fp.files
     assert fp.files["<GL_RENDERER>"]  # the driver (llvmpipe's Mesa release moves its numbers)
     assert fp.method_digest != method_fingerprint("oiio:trilinear").method_digest
+
+
+SCRIPT_FILTER = '''
+import sys
+from aliasing.filters import FilterDescriptor, Option, get_filter, register_filter
+from aliasing.fingerprint import method_fingerprint
+
+K = {k}
+
+
+def _scale(x):
+    return K * x
+
+
+def sample(texture, uv, jacobian, *, options=None, diagnostics=None):
+    return _scale(get_filter("bilinear")(texture, uv, None))
+
+
+register_filter(FilterDescriptor("scaled", sample, reads=frozenset({{"footprint"}}), options=(Option("sigma", float, 0.5, low=0.1, high=2.0),)))
+print(method_fingerprint("scaled").method_digest)
+'''
+
+
+def test_a_script_filter_fingerprint_follows_its_helpers_and_constants_and_not_the_hash_seed(tmp_path):
+    def digest(k, seed, stdin=False):
+        script = tmp_path / f"f{k}.py"
+        script.write_text(SCRIPT_FILTER.format(k=k))
+        env = dict(os.environ, PYTHONPATH=str(ROOT), PYTHONHASHSEED=str(seed))
+        args = [sys.executable, "-"] if stdin else [sys.executable, str(script)]
+        run = subprocess.run(args, input=script.read_text() if stdin else None, env=env, capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0, run.stderr
+        return run.stdout.strip()
+
+    same = {digest(1.0, seed) for seed in (1, 2, 3)}
+    assert len(same) == 1  # the same script, any hash seed: one fingerprint (sets are sorted)
+    assert digest(0.5, 1) not in same  # a constant its helper reads changed: another fingerprint
+    assert len({digest(1.0, seed, stdin=True) for seed in (1, 2)}) == 1  # python -: no source, the code objects

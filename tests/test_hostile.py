@@ -171,7 +171,7 @@ def test_a_study_says_its_cell_count_and_estimate_before_starting(tmp_path, caps
     p.write_text(toml_doc(STUDY))
     rc, err = run_cli(["study", p, "-o", tmp_path / "r", "-q", "--workers", "1"], capsys)
     assert rc == 0, err
-    assert "1 scenarios x 1 filters = 1 cells, 1 to compute (about 0 s on 1 process)" in err
+    assert "1 scenario x 1 filter = 1 cell, 1 to compute (under 1 s on 1 process)" in err
 
 
 def test_a_report_the_study_cannot_feed_is_refused_before_the_sweep(tmp_path, capsys):

@@ -139,7 +139,8 @@ def test_ci_small_study_holds_the_committed_baseline(tmp_path):
     to the interior pixel set, again when the reference became exact at the plane's far edge,
     where partly covered pixels now mix in the background, and when ewa's weights came from a table:
     its rows moved, ssim by at most 1.4e-7, rmse 2.5e-8, psnr 1.3e-6, blur 6.3e-8; two other values
-    by <= 1e-12, the metrics' own rounding)."""
+    by <= 1e-12, the metrics' own rounding; and when blur became the band-limited measure, the old
+    values kept exactly as blur_magnified: CHANGELOG.md)."""
     out = tmp_path / "ci"
     assert main(["study", str(ROOT / "studies" / "ci_small.toml"), "-o", str(out), "--workers", "1", "-q"]) == 0
     assert main(["check", str(out), "--baseline", str(ROOT / "studies" / "baselines" / "ci_small.csv")]) == 0

@@ -46,7 +46,10 @@ class FilterDescriptor:
     cost : float
         Rough work per covered pixel in bilinear lookups (the planner's expected-cost column).
     diagnostics : tuple
-        The per-pixel keys ``sample`` fills in a ``diagnostics`` dict.
+        The per-pixel keys ``sample`` fills in a ``diagnostics`` dict. A study reads two of them:
+        ``lod`` (the level of detail lambda; ``lod_u`` for a RIP filter) for the row's
+        ``mean_lod`` (NaN without one) and ``texels`` (texels read) for ``texels_per_pixel``
+        (else the descriptor's ``texels``); ``maps`` may draw any of them.
     citation : str
         Where its rule comes from (the module docstring has the formula).
     shade : callable or None

@@ -255,7 +255,7 @@ def run_scenario(study, scenario: dict, filters: list, *, frames_dir=None, full:
         row.update(measure(study.metrics, image, ref, frags, tex.cell_counts, pixel_sets=study.pixel_sets,
                            moving=motion if moving is not None else None, uv_error=uv_error))
         lod = diag.get("lod", diag.get("lod_u"))
-        row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else 0.0
+        row["mean_lod"] = float(np.mean(lod)) if lod is not None and len(lod) else float("nan")  # no level of detail: not 0
         tx = diag.get("texels")
         fixed = None if fspec.name == "reference" else describe(fspec.name).texels
         row["texels_per_pixel"] = float(np.mean(tx)) if tx is not None and len(tx) else (fixed if fixed is not None else float("nan"))

@@ -208,9 +208,51 @@ def load_tolerances(results_dir) -> dict:
         tol = json.loads(p.read_text(encoding="utf-8")).get("tolerances", {})
     except (OSError, UnicodeDecodeError, json.JSONDecodeError, AttributeError) as e:
         raise ResultsError(f"{str(p)!r} is corrupt ({e}); re-run the study to rewrite it") from None
-    if not isinstance(tol, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0 for v in tol.values()):
-        raise ResultsError(f"{str(p)!r}: tolerances must map metric names to numbers >= 0, got {tol!r}; re-run the study")
+    if not isinstance(tol, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0 or not math.isfinite(v)
+                                        for v in tol.values()):
+        raise ResultsError(f"{str(p)!r}: tolerances must map metric names to finite numbers >= 0, got {tol!r}; re-run the study")
     return tol
+
+
+def pinned_path(baseline) -> Path:
+    """Where a baseline's tolerances are pinned: ``NAME.tolerances.json`` beside ``NAME.csv``."""
+    b = Path(baseline)
+    return b.with_name(b.stem + ".tolerances.json")
+
+
+def pinned_tolerances(baseline):
+    """The tolerances written with ``baseline`` by ``--update-baseline`` ({column: tolerance}), or
+    None for a baseline that has none pinned."""
+    from aliasing.errors import ResultsError
+
+    p = pinned_path(baseline)
+    if not p.is_file():
+        return None
+    try:
+        tol = json.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise ResultsError(f"{str(p)!r} (the baseline's pinned tolerances) is corrupt ({e}); re-take the baseline with "
+                           f"--update-baseline") from None
+    if not isinstance(tol, dict) or any(isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0
+                                        for v in tol.values()):
+        raise ResultsError(f"{str(p)!r}: must map columns to finite tolerances >= 0; re-take the baseline with --update-baseline")
+    return tol
+
+
+def effective_tolerances(results_tolerances: dict, pinned) -> tuple[dict, list]:
+    """(the tolerances to check with, problems): a baseline's pinned tolerances win over the
+    results' study file, and a results' tolerance looser than the pinned one (the side being
+    checked loosening its own check) is a problem, named, that fails the check."""
+    if pinned is None:
+        return dict(results_tolerances), []
+    problems = []
+    for col in CHECKED:
+        want, got = tolerance_for(col, pinned).value, tolerance_for(col, results_tolerances).value
+        if got > want:
+            problems.append(Problem("tolerance", f"the results' study loosens the tolerance of {col} from {want:g} (pinned with "
+                                                 f"the baseline) to {got:g}; tolerances change with the baseline, deliberately: "
+                                                 f"re-take it with --update-baseline"))
+    return dict(pinned), problems
 
 
 def _key_cols(df):
@@ -401,7 +443,7 @@ def format_text(cmp: Comparison, *, results: str = "results", baseline: str = "b
            + (f"; scenarios by {', '.join(cmp.varying)}" if cmp.varying else "")]
     if cmp.summary:
         out += ["", "summary (change = result - baseline; worse/better/changed: beyond tolerance):"]
-        rows = [["FAIL" if s.failed else "ok", s.method, s.metric, _BETTER[s.direction], str(s.compared), str(s.worse), str(s.better),
+        rows = [["FAIL" if s.failed else ("none" if not s.compared else "ok"), s.method, s.metric, _BETTER[s.direction], str(s.compared), str(s.worse), str(s.better),
                  str(s.changed), "-" if math.isnan(s.largest_change) else _num(s.largest_change, "+.3g") if s.largest_change else "0",
                  s.largest_at or "-", s.code] for s in cmp.summary]
         out += _table(["", "method", "metric", "better is", "compared", "worse", "better", "changed", "largest change", "at", "code"],
@@ -541,4 +583,7 @@ def write_baseline(results, baseline, table=None) -> Path:
         why = own.problems[0].message if own.problems else "it does not match itself"
         raise ResultsError(f"{str(src)!r} cannot be a baseline: {why}; re-run the study to rewrite it")
     write_atomic(dst, src.read_text(encoding="utf-8"))
+    tol = {col: tolerance_for(col, load_tolerances(Path(results) if Path(results).is_dir() else Path(results).parent)).value
+           for col in CHECKED}
+    write_atomic(pinned_path(dst), json.dumps(tol, indent=1, sort_keys=True) + "\n")  # the check of this baseline, pinned with it
     return dst

@@ -37,7 +37,7 @@ from aliasing.atomic import atomic_path, stale_temporaries, write_atomic
 if TYPE_CHECKING:
     import pandas
 
-from aliasing.errors import ResultsError, SchedulerError, StudyError
+from aliasing.errors import AliasingError, ResultsError, SchedulerError, StudyError
 from aliasing.jit import compile_log
 from aliasing.study.cells import cell_key, run_scenario, with_fingerprints
 
@@ -45,7 +45,7 @@ __all__ = ["run_study", "write_atomic", "load_results", "ResultsError", "estimat
            "NUMERIC_COLUMNS"]
 
 #: Columns of a results table that hold numbers (metrics, their inputs, timings, storage).
-NUMERIC_COLUMNS = ("aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "delta_e", "flip", "flicker", "uv_error", "mean_lod",
+NUMERIC_COLUMNS = ("aliasing_error", "moire", "blur", "blur_magnified", "rmse", "psnr", "ssim", "delta_e", "flip", "flicker", "uv_error", "mean_lod",
                    "texels_per_pixel", "storage_bytes", "storage_ratio", "time_raster_s", "time_shade_s", "time_reference_s",
                    "time_frame_s", "pixels", "undersampled_px", "resolvable_px", "temporal_frames", "covered_px", "edge_px",
                    "texture_width", "texture_height", "reference_fallback_px", "reference_error_bound", "reference_edge_px")
@@ -102,10 +102,39 @@ def _task(study, scenario, filters, frames_dir, full=False, keys=None, payload=N
         from aliasing.plugins import install_payload
 
         install_payload(payload)
+    if keys is not None:  # the keys name the main process's code: this process must run the same
+        _same_code(study, [f.name for f in filters])
     late = ensure_warm(study)
     rows = run_scenario(study, scenario, filters, frames_dir=frames_dir, full=full)
     keys = keys or [cell_key(study, scenario, f) for f in filters]
     return list(zip(keys, rows, strict=True)), late
+
+
+_CHECKED_CODE: set = set()
+
+
+def _same_code(study, names) -> None:
+    """Refuse, in a worker, to compute cells whose key names code other than this process's (a
+    Dask worker with another copy of the package, other library versions, another GL driver, or a
+    file edited since the main process started): its numbers would be cached under the wrong
+    fingerprint. Checked once per process and method."""
+    from aliasing.errors import SchedulerError
+    from aliasing.fingerprint import method_fingerprint
+
+    for name in dict.fromkeys(list(names) + ["reference"]):
+        want = study.fingerprints.get(name)
+        if want is None or (name, want.digest) in _CHECKED_CODE:
+            continue
+        have = method_fingerprint(name)
+        by_value = any(k.startswith("<") and k.endswith(f":{name}>") for k in want.files)  # a script's filter: sent as it is
+        if have.common_digest != want.common_digest or have.libraries != want.libraries or (
+                not by_value and have.method_digest != want.method_digest):
+            differ = sorted(k for k in set(want.files) | set(have.files) if want.files.get(k) != have.files.get(k))
+            libs = sorted(k for k in want.libraries if want.libraries[k] != have.libraries.get(k))
+            raise SchedulerError(f"a worker process ({os.uname().nodename}, pid {os.getpid()}) runs other code for {name!r} than the "
+                                 f"study's main process: {', '.join(differ[:6] + [f'library {k}' for k in libs]) or 'see its files'}"
+                                 f"{' ...' if len(differ) > 6 else ''}; give every worker the same checkout and libraries")
+        _CHECKED_CODE.add((name, want.digest))
 
 
 def _watch_parent(parent: int, period: float = 0.5):
@@ -138,11 +167,13 @@ class _NoMainPopen(popen_spawn_posix.Popen):
 
     def _launch(self, process_obj):
         real = spawn.get_preparation_data
+        me = threading.get_ident()
 
         def without_main(name):
             data = real(name)
-            data.pop("init_main_from_path", None)
-            data.pop("init_main_from_name", None)
+            if threading.get_ident() == me:  # only this launch: another thread's spawn keeps its __main__
+                data.pop("init_main_from_path", None)
+                data.pop("init_main_from_name", None)
             return data
 
         with self._lock:
@@ -173,6 +204,14 @@ def estimate_seconds(study, n_cells: int, workers: int) -> float:
     return n_cells * per_cell / max(1, workers)
 
 
+def _plural(n: int, word: str) -> str:
+    return f"{n:,} {word}{'' if n == 1 else 's'}"
+
+
+def _estimate(s: float) -> str:
+    return "under 1 s" if s < 1 else f"about {_duration(s)}"
+
+
 def _duration(s: float) -> str:
     if s < 90:
         return f"{s:.0f} s"
@@ -191,7 +230,7 @@ def check_study_size(study, yes: bool = False) -> None:
     """Refuse a study with more cells than `limits.STUDY_CELL_LIMIT` unless ``yes``, and any past
     `limits.STUDY_HARD_LIMIT` (its scenario list alone would not fit in memory)."""
     n = study.n_cells
-    what = f"{study.n_scenarios:,} scenarios x {len(study.filters)} filters = {n:,} cells"
+    what = f"{_plural(study.n_scenarios, 'scenario')} x {_plural(len(study.filters), 'filter')} = {_plural(n, 'cell')}"
     if n > limits.STUDY_HARD_LIMIT:
         raise StudyError(f"study {study.name}: {what}, more than the {limits.STUDY_HARD_LIMIT:,} a study may hold; "
                          f"use fewer axis values or split it into several studies")
@@ -223,6 +262,26 @@ def read_cell(path: Path, study=None):
         if isinstance(v, bool) or not (isinstance(v, (int, float)) or v in ("nan", "inf", "-inf")):
             return None, f"has {m} = {v!r}, not a number"
     return row, ""
+
+
+def check_peer_wraps(study) -> None:
+    """Every peer method of ``study`` against every texture of its texture axis: a wrap mode the
+    peer cannot reproduce (`aliasing.peers.base.check_peer_wrap`) is a FilterError naming the
+    peer and the texture before any work, not a failure when that scenario's cell runs. Reads the
+    textures' tables (wrap, border), never their texels."""
+    from types import SimpleNamespace
+
+    from aliasing.methods import parse_method
+    from aliasing.peers.base import check_peer_wrap
+    from aliasing.study.spec import CHECKER, texture_table
+
+    peers = [m for m in (parse_method(f.name) for f in study.filters) if m.kind == "peer"]
+    for tname in dict.fromkeys(study.axes.get("texture", [CHECKER])) if peers else ():
+        table = {} if tname == CHECKER else texture_table(study, tname)  # (the axes' checker: the default wrap, repeat)
+        border = np.atleast_1d(np.asarray(table.get("border", 0.0), dtype=np.float64))
+        tex = SimpleNamespace(wrap=table.get("wrap", "repeat"), border_linear=border)
+        for m in peers:
+            check_peer_wrap(m.family, tex, m.name, tname)
 
 
 def _check_scheduler(address: str, timeout: float = 5.0) -> None:
@@ -303,6 +362,7 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
 
     for f in study.filters:  # a peer whose extra is missing fails here, before any work, in one line
         require_method(f.name)
+    check_peer_wraps(study)
     check_study_size(study, yes)
     study = with_fingerprints(study)  # the code as it is now names every cell of this run
     n_local = workers or os.cpu_count() or 1
@@ -310,7 +370,12 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
     if scheduler or n_local > 1:  # what the workers need to register this process's plug-in filters (refused here, in one line)
         from aliasing.plugins import worker_payload
 
-        payload = worker_payload()
+        try:
+            payload = worker_payload()
+        except AliasingError:
+            if scheduler or study.n_scenarios > 1:
+                raise
+            # one scenario runs in this process whatever the workers: nothing needs sending
     if scheduler:
         _check_scheduler(scheduler)
     out = Path(out)
@@ -344,8 +409,9 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
                 tasks.append((scenario, missing, missing_keys))
         n_cells = sum(len(m) for _, m, _ in tasks)
         n_workers = 1 if scheduler is None and (workers or os.cpu_count() or 1) == 1 else (workers or os.cpu_count() or 1)
-        print(f"study {study.name}: {study.n_scenarios:,} scenarios x {len(study.filters)} filters = {study.n_cells:,} cells, "
-              f"{n_cells:,} to compute (about {_duration(estimate_seconds(study, n_cells, n_workers))}"
+        print(f"study {study.name}: {_plural(study.n_scenarios, 'scenario')} x {_plural(len(study.filters), 'filter')} = "
+              f"{_plural(study.n_cells, 'cell')}, "
+              f"{n_cells:,} to compute ({_estimate(estimate_seconds(study, n_cells, n_workers))}"
               f"{'' if scheduler else _processes(min(n_workers, max(1, len(tasks))))})", file=sys.stderr)
         bar = tqdm(total=n_cells, desc=f"study {study.name}", unit="cell", disable=not progress, file=sys.stderr)
 
@@ -366,7 +432,8 @@ def run_study(study, out, *, workers: int | None = None, scheduler: str | None =
             except (OSError, TimeoutError) as e:
                 raise SchedulerError(f"--scheduler {scheduler}: cannot connect ({e}); check that a Dask scheduler runs there") from None
             with client:
-                futures = [client.submit(_task, study, s, f, frames_dir, full, k, payload, pure=False) for s, f, k in tasks]
+                sent = client.scatter(payload, broadcast=True)  # once to every worker, not with every task
+                futures = [client.submit(_task, study, s, f, frames_dir, full, k, sent, pure=False) for s, f, k in tasks]
                 for fut in dask_completed(futures):
                     done(fut.result())
         elif tasks:

@@ -400,8 +400,8 @@ def parse_study(data: dict, *, source: str = "<study>", name: str = "study", bas
     for key, v in tol.items():
         if key not in METRICS + suffixed + ("mean_lod", "texels_per_pixel"):
             _fail(source, f"tolerances.{key}", f"is not a metric{suggest(key, METRICS)}")
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0:
-            _fail(source, f"tolerances.{key}", f"must be a number >= 0, got {v!r}")
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not v >= 0 or not math.isfinite(v):
+            _fail(source, f"tolerances.{key}", f"must be a finite number >= 0, got {v!r}")
     return Study(name, scene, axes, tuple(filters), tuple(compute), frames, reps, {k: float(v) for k, v in tol.items()},
                  bool(met.get("save_frames", False)), sets, textures, digests, plugins)
 
