@@ -1,34 +1,8 @@
 """Scene files (TOML): camera, textures, objects and render settings, validated at the edge.
 
-A scene file looks like ``studies/oblique_plane.toml``::
-
-    plugins = ["my_filters.py"]   # optional: plug-in files (relative to this file) or modules
-
-    [camera]
-    position = [0, 0, 0]
-    target = [0, 0, 1]
-    fov_y = 60
-    resolution = [512, 512]
-
-    [textures.checker]
-    kind = "checker"
-    size = 256
-    checks = 8
-
-    # or an image: kind = "skimage" with image = "brick" (grass, gravel, text, astronaut: scikit-image's
-    # bundled photographs, encoding = "srgb" by default or "linear"), or kind = "file" with path = "my.png"
-
-    [[objects]]
-    type = "checker_plane"
-    texture = "checker"
-    size = 8
-    repeats = 8
-    distance = 4
-    obliquity = 70
-
-    [render]
-    filter = "bilinear"
-    interpolation = "perspective"
+Every key, with its type, default and meaning, is in ``docs/file-reference.md``, generated from
+the table the parser takes its keys from (`aliasing.file_reference`, with an example file);
+``studies/oblique_plane.toml`` is the example scene.
 
 Every error names the field (``camera.fov_y``, ``objects[1].distance``) and says how to fix it;
 unknown keys get a did-you-mean.

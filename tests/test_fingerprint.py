@@ -15,36 +15,14 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from plugin_sources import GREYED
+from plugin_sources import GREYED, small_study
 
 from aliasing.fingerprint import method_fingerprint
 from aliasing.sources import kernel_digest, source_closure
 
 ROOT = Path(__file__).resolve().parents[1]
 
-STUDY = """
-plugins = ["greyed.py"]
-
-[axes]
-distance = [4.0]
-obliquity = [0.0, 75.0]
-texture_size = [64]
-checks = [8]
-resolution = [24]
-
-[[filters]]
-name = "point"
-[[filters]]
-name = "bilinear"
-[[filters]]
-name = "trilinear"
-[[filters]]
-name = "greyed"
-
-[metrics]
-compute = ["aliasing_error", "rmse", "psnr"]
-repeats = 1
-"""
+STUDY = small_study("greyed.py", ["point", "bilinear", "trilinear", "greyed"], ("aliasing_error", "rmse", "psnr"))
 
 
 def _run(args, cwd, pkg):

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from plugin_sources import GREYED
+from plugin_sources import GREYED, small_study
 
 from aliasing.cli import main
 from aliasing.errors import PluginError
@@ -20,27 +20,6 @@ from aliasing.plugins import load_plugin
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "studies" / "oblique_plane.toml"
-
-STUDY = """
-plugins = [{plugins}]
-
-[axes]
-distance = [4.0]
-obliquity = [0.0, 75.0]
-texture_size = [64]
-checks = [8]
-resolution = [24]
-
-[[filters]]
-name = "bilinear"
-[[filters]]
-name = "{name}"
-
-[metrics]
-compute = ["rmse", "psnr"]
-repeats = 1
-"""
-
 
 @pytest.fixture
 def plugin_file(tmp_path):
@@ -85,7 +64,7 @@ def test_a_scene_file_names_its_plugins_relative_to_itself(plugin_file, tmp_path
 
 def test_a_study_names_its_plugin_and_its_two_workers_load_it(plugin_file, tmp_path):
     folder = plugin_file.parent
-    (folder / "s.toml").write_text(STUDY.format(plugins='"greyish.py"', name="greyish"))
+    (folder / "s.toml").write_text(small_study("greyish.py", ["bilinear", "greyish"]))
     assert main(["study", str(folder / "s.toml"), "-o", str(tmp_path / "r"), "--workers", "2", "-q"]) == 0
     df = pd.read_csv(tmp_path / "r" / "results.csv")
     assert sorted(set(df["filter"])) == ["bilinear", "greyish"]
@@ -173,7 +152,7 @@ def test_dask_worker_processes_run_the_plugin_text_that_was_loaded(plugin_file, 
     from aliasing.study.spec import load_study
 
     folder = plugin_file.parent
-    (folder / "s.toml").write_text(STUDY.format(plugins='"greyish.py"', name="greyish"))
+    (folder / "s.toml").write_text(small_study("greyish.py", ["bilinear", "greyish"]))
     study = load_study(folder / "s.toml")
     local = run_study(study, tmp_path / "local", workers=1, progress=False)
     hidden = plugin_file.with_suffix(".hidden")
@@ -194,7 +173,7 @@ def test_a_plugin_file_edited_after_loading_is_refused_before_a_study_runs(plugi
     from aliasing.study.spec import load_study
 
     folder = plugin_file.parent
-    (folder / "s.toml").write_text(STUDY.format(plugins='"greyish.py"', name="greyish"))
+    (folder / "s.toml").write_text(small_study("greyish.py", ["bilinear", "greyish"]))
     study = load_study(folder / "s.toml")
     plugin_file.write_text(plugin_file.read_text().replace("WEIGHT = 0.75", "WEIGHT = 0.5"))
     with pytest.raises(PluginError, match="changed since it was loaded"):

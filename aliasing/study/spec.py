@@ -1,46 +1,10 @@
 """Study files (TOML): the axes of a sweep, the filters, the metrics and the tolerances.
 
-::
-
-    plugins = ["my_filters.py"] # optional: plug-in files (relative to this file) or modules
-
-    [scene]                     # fixed for the whole study
-    fov_y = 60
-    plane_size = 40             # world units
-    repeats = 20                # texture repeats across the plane
-
-    [axes]                      # every combination is a scenario
-    distance = [2, 4, 8]        # or { geometric = [1, 64, 7] }: start, stop, count
-    obliquity = [0, 60, 80, 85, 89]
-    rotation = [0, 30]
-    texture_size = [256]        # the checker's texels per side
-    checks = [16]               # the checker's checks per side
-    resolution = [128]
-    texture = ["checker", "brick", "brick_linear"]   # default ["checker"]: see [textures]
-
-    [textures.brick_linear]     # optional: textures by name, as in a scene file's [textures.NAME]
-    kind = "skimage"            # scikit-image's bundled brick, grass, gravel, text, astronaut
-    image = "brick"
-    encoding = "linear"         # default "srgb"
-    [textures.mine]
-    kind = "file"               # any image OpenImageIO reads; relative to the study file
-    path = "my_photo.png"
-
-    [[filters]]                 # a name, or a table with options and a label
-    name = "trilinear"
-    [[filters]]
-    name = "aniso"
-    label = "aniso 4x"
-    options = { max_aniso = 4 }
-
-    [metrics]
-    compute = ["aliasing_error", "moire", "blur", "rmse", "psnr", "ssim", "flicker"]
-    pixel_sets = ["interior", "edges", "all"]   # default ["interior"]
-    flicker_frames = 4
-    repeats = 3                 # timing: best of this many
-
-    [tolerances]                # for `aliasing check`: absolute, per metric
-    aliasing_error = 1e-6
+Every key, with its type, default and meaning, is in ``docs/file-reference.md``, generated from
+the table the parser takes its keys from (`aliasing.file_reference`, with an example file); the
+files in ``studies/`` are examples too. A study crosses the values of its ``[axes]`` into scenarios,
+runs every ``[[filters]]`` entry (a name, options and a label; a list option value sweeps) on
+each, computes ``[metrics]`` and gives ``aliasing check`` its ``[tolerances]``.
 
 Textures: ``checker`` is the analytic checkerboard of the ``texture_size`` and ``checks`` axes;
 every other name is a fixed texture: one of scikit-image's bundled photographs by its name
