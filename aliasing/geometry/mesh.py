@@ -36,7 +36,8 @@ class Mesh:
         Vertex indices, either winding (nothing is back-face culled).
 
     Triangles whose vertices are repeated or collinear are kept; the rasterizer gives them no pixels.
-    Non-finite positions or uv are refused here, so that no NaN can reach a frame.
+    Non-finite positions or uv are refused here, so that no NaN can reach a frame. The three
+    arrays are read-only copies of what was given.
     """
 
     positions: np.ndarray
@@ -65,9 +66,12 @@ class Mesh:
             raise GeometryError(f"mesh.uv[{bad}] is not finite ({uv[bad].tolist()}); every vertex needs finite (u, v)")
         if t.size and (t.min() < 0 or t.max() >= len(p)):
             raise GeometryError(f"mesh.triangles index vertices 0..{len(p) - 1}, got indices in [{t.min()}, {t.max()}]")
-        object.__setattr__(self, "positions", p)
-        object.__setattr__(self, "uv", uv)
-        object.__setattr__(self, "triangles", t)
+        # read-only copies: a caller's later write cannot change the mesh, nor the mesh's arrays be
+        # written (a write raises) once other meshes, plans or caches share them
+        for name, a in (("positions", p), ("uv", uv), ("triangles", t)):
+            a = np.array(a, copy=True)
+            a.flags.writeable = False
+            object.__setattr__(self, name, a)
 
     @property
     def n_triangles(self) -> int:

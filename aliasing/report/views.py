@@ -216,7 +216,7 @@ class FootprintViews:
         for o in self.scene.objects:
             m = o.mesh
             faces = np.hstack([np.full((m.n_triangles, 1), 3), m.triangles]).ravel()
-            poly = pv.PolyData(m.positions, faces)
+            poly = pv.PolyData(m.positions.copy(), faces)  # (VTK would share, and may write, the mesh's read-only array)
             poly.active_texture_coordinates = np.stack([m.uv[:, 0], 1.0 - m.uv[:, 1]], 1)  # VTK's t runs upwards
             vt = pv.Texture(_texture_image(self.scene.textures[o.texture])[::-1])
             vt.repeat = True
