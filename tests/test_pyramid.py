@@ -98,3 +98,14 @@ def test_packed_levels_are_the_levels_and_one_copy_serves_every_coarsest_level(e
                 lv = buf[off[i]: off[i] + heights[i] * widths[i] * 3].reshape(heights[i], widths[i], 3)
                 np.testing.assert_array_equal(lv, pyr.level(i))
         assert pyr.packed(99)[0].size == full[0].size and pyr.packed(-5)[0].size == 24 * 40 * 3  # clamped to the levels there are
+
+
+def test_levels_handed_out_are_read_only():
+    """A caller writing into a level it was given would change every later frame of the texture."""
+    from aliasing.texture import checkerboard
+
+    tex = checkerboard(64, 8)
+    for lv in (tex.mip().level(1), tex.rip().level(1, 0)):
+        with pytest.raises(ValueError, match="read-only"):
+            lv[0, 0, 0] = 5.0
+    assert tex.mip().level(1).max() <= 1.0

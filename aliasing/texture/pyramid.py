@@ -81,6 +81,13 @@ def _halve_both(a: np.ndarray) -> np.ndarray:
     return reduce_axis(reduce_axis(a, 1), 0)
 
 
+def _read_only(a: np.ndarray) -> np.ndarray:
+    """A read-only view of a kept level: a caller writing into it would change every later frame."""
+    v = a.view()
+    v.flags.writeable = False
+    return v
+
+
 def _pack(levels):
     """Levels (h, w, C) as one flat float32 buffer, offsets, widths and heights for the kernels."""
     sizes = np.array([lv.size for lv in levels], dtype=np.int64)
@@ -164,7 +171,7 @@ class MipPyramid(_Pyramid):
     def level(self, k: int) -> np.ndarray:
         if not 0 <= k < self.n_levels:
             raise IndexError(f"MIP level {k} outside 0..{self.n_levels - 1}")
-        return self._to_linear(k, self._get(k))
+        return _read_only(self._to_linear(k, self._get(k)))
 
     def finite_storage_ratio(self) -> float:
         """sum_k w_k h_k / (W H): the closed form for this texture's finite number of levels."""
@@ -224,7 +231,7 @@ class RipPyramid(_Pyramid):
     def level(self, i: int, j: int) -> np.ndarray:
         if not (0 <= i < self.n_levels_u and 0 <= j < self.n_levels_v):
             raise IndexError(f"RIP level ({i}, {j}) outside (0..{self.n_levels_u - 1}, 0..{self.n_levels_v - 1})")
-        return self._to_linear((i, j), self._get((i, j)))
+        return _read_only(self._to_linear((i, j), self._get((i, j))))
 
     def packed(self, max_i: int, max_j: int):
         """Levels (i, j), i <= max_i, j <= max_j, packed for compiled kernels: (buffer, offsets,
