@@ -8,7 +8,8 @@ buffer stores z' = n + f - f n / z (n at the near plane, f at the far plane, sma
 
 References
 ----------
-.. [1] Texture-mapping notes, "Recall: Perspective Projection" (``shared/reference``).
+.. [1] P. Heckbert, "Fundamentals of Texture Mapping and Image Warping", M.S. thesis, UC Berkeley, 1989
+   (perspective mappings); the depth mapping is the OpenGL perspective projection's.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Methods: everything that turns a scene into a `Frame` (shared/DESIGN.md), in one registry.
+"""Methods: everything that turns a scene into a `Frame` (`aliasing.frame`), in one registry.
 
 A method is named by one string, the name studies, scene files, ``--filter``, results tables and
 ``aliasing check`` use:

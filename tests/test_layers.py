@@ -1,4 +1,4 @@
-"""The package's layering stays true (shared/DESIGN.md): no import cycle between its modules,
+"""The package's layering stays true (the layers below, lowest first): no import cycle between its modules,
 function-level imports included, and no module importing from a layer above its own."""
 
 import ast
@@ -119,7 +119,7 @@ def test_no_import_cycle():
 
 
 def test_every_module_has_a_layer():
-    assert [m for m in MODULES if _layer(m) is None] == [], "a new module: add it to LAYERS (and to shared/DESIGN.md's picture)"
+    assert [m for m in MODULES if _layer(m) is None] == [], "a new module: add it to LAYERS"
 
 
 def test_no_module_imports_from_a_layer_above():

@@ -1,5 +1,4 @@
-"""Nothing outside aliasing/filters names a particular filter (shared/DESIGN.md, "One place for
-each concept"): studies, the report, the views, the planner and the renderer read filters through
+"""Nothing outside aliasing/filters names a particular filter (one place for each concept): studies, the report, the views, the planner and the renderer read filters through
 their descriptors, so a filter added or plugged in needs no edit elsewhere."""
 
 import ast

@@ -12,7 +12,8 @@ mode. The footprint is ignored. Weights and the sum are computed in float64.
 
 References
 ----------
-.. [1] Texture-mapping notes, "Interpolating RGB Color" (``shared/reference``).
+.. [1] P. Heckbert, "Fundamentals of Texture Mapping and Image Warping", M.S. thesis, UC Berkeley, 1989
+   (reconstruction filters).
 .. [2] OpenGL 4.6 core specification, section 8.14.2, equation (8.11) (LINEAR).
 """
 

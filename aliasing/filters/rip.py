@@ -19,7 +19,8 @@ grows along both axes and RIP blurs like (or more than) trilinear. Storage is 4x
 
 References
 ----------
-.. [1] Texture-mapping notes, "RIP Maps" (``shared/reference``).
+.. [1] P. Heckbert, "Survey of Texture Mapping", IEEE CG&A 6(11), 1986 (the pyramid prefilters this one
+   generalises: reduced along each axis on its own).
 .. [2] OpenGL 4.6 core specification, section 8.14.3 (the level and blend rules reused per axis).
 """
 

@@ -11,7 +11,7 @@ References
 ----------
 .. [1] L. Williams, "Pyramidal Parametrics", SIGGRAPH 1983.
 .. [2] OpenGL 4.6 core specification, section 8.14.3, equations 8.16-8.17.
-.. [3] Texture-mapping notes, "Using MIP Maps" (``shared/reference``).
+.. [3] P. Heckbert, "Survey of Texture Mapping", IEEE CG&A 6(11), 1986 (MIP maps among the prefilters).
 """
 
 from __future__ import annotations

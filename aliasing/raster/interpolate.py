@@ -28,7 +28,8 @@ def perspective_barycentrics(a0s, a1s, z0, z1, z2):
 
     References
     ----------
-    .. [1] Texture-mapping notes, "Recall: Screen Space Barycentric Weights" (``shared/reference``).
+    .. [1] P. Heckbert and H. Moreton, "Interpolation for Polygon Texture Mapping and Shading", in State of
+       the Art in Computer Graphics, Springer, 1991 (rational-linear interpolation of attributes).
     """
     d = z0 * z1 + z1 * (z2 - z0) * a0s + z0 * (z2 - z1) * a1s
     inv = 1.0 / d  # one division per pixel, not two (the rasterizer's hot path)
