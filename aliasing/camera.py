@@ -1,7 +1,7 @@
 """Pinhole and orthographic cameras: look-at frame, projection and depth.
 
-Conventions (``DESIGN.md``): camera space looks down +z with x to the right and y up; a point is in
-front of the camera when z > 0. The perspective projection is the notes' x' = h x / z, y' = h y / z
+Conventions (docs/texture-mapping.md): camera space looks down +z with x to the right and y up; a point is in
+front of the camera when z > 0. The perspective projection is x' = h x / z, y' = h y / z
 with the focal length h = (H / 2) / tan(fov_y / 2) in pixels; pixel column c = W/2 + x' and row
 r = H/2 - y'. Pixel (c, r) covers [c, c+1) x [r, r+1) and its centre is (c + 0.5, r + 0.5). The depth
 buffer stores z' = n + f - f n / z (n at the near plane, f at the far plane, smaller is nearer).
@@ -45,14 +45,14 @@ def check_frame_memory(width: int, height: int, what: str = "camera.resolution")
 
 @njit(cache=True)
 def depth_from_z(z, near, far):
-    """Depth-buffer value z' = n + f - f n / z of the notes, for camera-space depth z > 0.
+    """Depth-buffer value z' = n + f - f n / z (docs/texture-mapping.md), for camera-space depth z > 0.
 
     z' equals n at z = n and f at z = f and grows monotonically with z, so smaller is nearer.
     Compiled, so the rasterizer kernel calls this very function; works on scalars and arrays.
 
     References
     ----------
-    .. [1] Texture-mapping notes, "Recall: Screen Space Barycentric Weights", last line.
+    .. [1] The OpenGL 4.6 core specification's perspective projection; docs/texture-mapping.md.
     """
     return near + far - far * near / z
 
@@ -207,7 +207,7 @@ class Camera:
     def project(self, cam_points) -> np.ndarray:
         """Camera-space points (N, 3) with z > 0 to pixel coordinates (N, 2) as (column, row).
 
-        Perspective: x' = h x / z, y' = h y / z (the notes); orthographic: x' = s x, y' = s y with
+        Perspective: x' = h x / z, y' = h y / z (docs/texture-mapping.md); orthographic: x' = s x, y' = s y with
         s = H / ortho_height. Then c = W/2 + x', r = H/2 - y'.
         """
         p = np.asarray(cam_points, dtype=np.float64)

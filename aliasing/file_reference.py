@@ -2,9 +2,8 @@
 allowed values and one line of meaning, in one declarative table (`SCENE`, `STUDY`).
 
 The parsers stay hand-written (`aliasing.scene`, `aliasing.study.spec`): their one-line,
-did-you-mean, field-path messages are pinned by hundreds of hostile-input tests, and pydantic,
-measured, added about 0.2 s of start-up for two small models and gave multi-line messages without
-a did-you-mean. They take their key sets (and the study's defaults) from this table, and
+did-you-mean, field-path messages are pinned by hundreds of hostile-input tests, and pydantic's are multi-line
+without a did-you-mean and cost start-up time (docs/benchmarks-log.md, "The file parsers"). They take their key sets (and the study's defaults) from this table, and
 ``tests/test_file_reference.py`` checks every key's default, type, range and choices against them.
 
 ``python -m aliasing.file_reference`` prints ``docs/file-reference.md``;
@@ -549,7 +548,7 @@ def markdown() -> str:
         "",
         "Every key of both file kinds, with its type, default, allowed values and meaning. The parsers "
         "(`aliasing/scene.py`, `aliasing/study/spec.py`) stay hand-written for their one-line, did-you-mean, field-path "
-        "messages (pydantic, measured, added about 0.2 s of start-up and gave multi-line messages without a did-you-mean) "
+        "messages (pydantic's are multi-line, without a did-you-mean, and cost start-up time: docs/benchmarks-log.md) "
         "and take their keys from one declarative table, `aliasing/file_reference.py`, which generates this page; "
         "`tests/test_file_reference.py` checks every key's default, type, range and choices against the parsers, so "
         "the page cannot drift from them.",

@@ -7,7 +7,7 @@ column lengths, singular values or bounding box, the reference integrates the pr
 itself, and the views draw all of them; each quantity is defined here and nowhere else:
 
 - `apply_map`: (u, v) = (M (x, y, 1))[:2] / (M (x, y, 1))[2], the perspective-correct map of one
-  triangle (the notes' perspective-correct barycentric formula in matrix form);
+  triangle (the perspective-correct barycentric formula in matrix form);
 - `texel_jacobian`: J in texels per pixel from the uv Jacobian (the u row times W, the v row times H);
 - `sigma_max`, `singular_values`: J's singular values, cancellation-free (the eigenvalue form
   sqrt((a + sqrt(a^2 - 4 det^2)) / 2) loses digits near equal singular values);

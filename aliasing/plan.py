@@ -5,7 +5,7 @@ for (the filter, diagnostics, metrics); `render` follows the plan, and `Plan.ful
 effect on, which the tests use to show that skipping changes nothing:
 
 - perspective correction: off for an orthographic camera; per triangle, skipped where the three
-  depths are equal (the notes' formula is then the identity);
+  depths are equal (perspective correction is then the identity);
 - near-plane clipping: only triangles with a vertex behind the near plane (or outside the guard
   band) are cut; off when every vertex is in front;
 - z-buffer: off when nothing can overlap (one object that is a plane or grid: a flat, injective
@@ -87,7 +87,7 @@ class Plan:
 
     @classmethod
     def union(cls, plans) -> "Plan":
-        """Each effect on where any of ``plans`` has it on (the notes of the first)."""
+        """Each effect on where any of ``plans`` has it on (the first plan's reasons)."""
         plans = list(plans)
         merged = {n: any(p.on(n) for p in plans) for n in EFFECTS}
         return replace(plans[0], **merged, forced=any(p.forced for p in plans))

@@ -115,7 +115,7 @@ def _gather_floor(tex, uv, out):
 
 @njit(parallel=True, cache=True, error_model="numpy")
 def _bilinear_floor(tex, uv, out):
-    """The arithmetic floor of a bilinear lookup: the notes' formula for 3 channels with repeat
+    """The arithmetic floor of a bilinear lookup: the bilinear formula for 3 channels with repeat
     wrap only (no other wrap modes, no border colour, no prefetch, no input checks), each
     lookup written to out (N, 3) float64 as `sample` writes it."""
     h, w = tex.shape[0], tex.shape[1]

@@ -1,4 +1,4 @@
-"""point and bilinear: the notes' formula, texel centres, wrap modes, a scipy peer."""
+"""point and bilinear: the bilinear formula, texel centres, wrap modes, a scipy peer."""
 
 import math
 
@@ -167,7 +167,7 @@ def test_uv_beyond_the_last_sub_texel_position_is_refused(name):
 
 
 def _numpy_lookup(tex, uv, name):
-    """point (GL NEAREST) or bilinear (the notes' formula) in plain numpy, texel by texel."""
+    """point (GL NEAREST) or bilinear (the bilinear formula) in plain numpy, texel by texel."""
     h, w = tex.height, tex.width
     lin = tex.linear.astype(np.float64)
 

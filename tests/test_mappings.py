@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_cylinder_coordinates_match_the_closed_form():
     m = mappings.cylinder(n_around=12, n_height=3, radius=1.5, height=2.0)
-    # the notes: u in [0, 1] -> phi in [0, 2 pi], v in [0, 1] -> y in [0, h] (v = 0 at the top)
+    # u in [0, 1] -> phi in [0, 2 pi], v in [0, 1] -> y in [0, h] (v = 0 at the top)
     phi = m.uv[:, 0] * 2 * math.pi
     np.testing.assert_allclose(m.positions[:, 0], 1.5 * np.cos(phi), atol=1e-12)
     np.testing.assert_allclose(m.positions[:, 2], 1.5 * np.sin(phi), atol=1e-12)

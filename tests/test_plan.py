@@ -40,7 +40,7 @@ def test_orthographic_camera_skips_perspective_correction():
 
 def test_constant_depth_triangles_skip_perspective_correction():
     """Facing the camera (obliquity 0) every triangle has one depth: alpha = alpha' exactly in
-    exact arithmetic; in floating point the notes' formula rounds, so the bound is a few ulp."""
+    exact arithmetic; in floating point the perspective-correct formula rounds, so the bound is a few ulp."""
     s = _scene(objects=[{"type": "checker_plane", "size": 2, "repeats": 3, "distance": 3, "obliquity": 0}], filt="trilinear")
     assert not make_plan(s).on("perspective")
     frame, full = render(s), render(s, plan=Plan.full())

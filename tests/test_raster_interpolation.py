@@ -1,4 +1,4 @@
-"""Perspective-correct interpolation and the exact Jacobian against the notes and analytic oracles."""
+"""Perspective-correct interpolation and the exact Jacobian against analytic oracles."""
 
 import math
 
@@ -18,7 +18,7 @@ from aliasing.raster.interpolate import perspective_barycentrics
 @settings(max_examples=300, deadline=None)
 @given(a0s=st.floats(0, 1), t=st.floats(0, 1), z=st.tuples(*[st.floats(0.01, 100)] * 3))
 def test_formula_solves_the_notes_linear_system(a0s, t, z):
-    """The closed form equals the solution of the notes' 2 x 2 system
+    """The closed form equals the solution of the 2 x 2 system
     [[z0 + (z2-z0) a'0, (z2-z1) a'0], [(z2-z0) a'1, z1 + (z2-z1) a'1]] alpha = z2 alpha'."""
     a1s = (1 - a0s) * t
     z0, z1, z2 = z
@@ -27,7 +27,7 @@ def test_formula_solves_the_notes_linear_system(a0s, t, z):
     got = perspective_barycentrics(a0s, a1s, z0, z1, z2)
     # the system's condition number is at most max(z)/min(z) <= 1e4: 1e4 * eps bounds the difference
     np.testing.assert_allclose(got, want, rtol=0, atol=1e4 * 4 * np.finfo(float).eps)
-    # and it inverts the notes' forward map alpha' = (z0 a0, z1 a1) / (a0 (z0-z2) + a1 (z1-z2) + z2)
+    # and it inverts the forward map alpha' = (z0 a0, z1 a1) / (a0 (z0-z2) + a1 (z1-z2) + z2)
     a0, a1 = got
     den = a0 * (z0 - z2) + a1 * (z1 - z2) + z2
     np.testing.assert_allclose([z0 * a0 / den, z1 * a1 / den], [a0s, a1s], atol=1e-9)
@@ -50,7 +50,7 @@ def _ray_barycentrics(cam, tri_cam, cols, rows):
 @pytest.mark.parametrize("seed", range(6))
 def test_perspective_barycentrics_at_pixel_centres_match_ray_intersection(seed):
     """The rasterizer's alpha at each pixel centre is the world-space barycentric of the point the
-    pixel's ray hits, to 1e-9 (the notes' formula reproduced per pixel)."""
+    pixel's ray hits, to 1e-9 (the formula reproduced per pixel)."""
     rng = np.random.default_rng(seed)
     cam = Camera(width=64, height=64, fov_y=70)
     z = rng.uniform(0.5, 20, 3)
@@ -97,7 +97,7 @@ def test_uv_on_tilted_plane_equals_ray_plane_intersection(obliquity, rotation):
 
 def test_affine_interpolation_fails_the_plane_test_when_depth_ratio_is_10():
     cam = Camera(width=64, height=64, fov_y=60)
-    # one triangle with depths 1 and 10: affine uv is the notes' distortion
+    # one triangle with depths 1 and 10: affine uv shows the affine distortion
     tri = np.array([[-0.5, -0.5, 1.0], [5.0, -5.0, 10.0], [-5.0, 5.0, 10.0]])
     uv = np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
     m = Mesh(cam.to_world(tri), uv, [[0, 1, 2]])

@@ -155,7 +155,7 @@ def test_pareto_front_and_exponent():
 
 
 def test_distortion_study_affine_error_grows_with_obliquity_and_falls_with_refinement(tmp_path):
-    """The notes: screen-space interpolation distorts the texture, and mesh refinement helps."""
+    """Screen-space (affine) interpolation distorts the texture, and mesh refinement shrinks the distortion."""
     study = parse_study({"axes": {"distance": [6.0], "obliquity": [0.0, 45.0, 75.0], "texture_size": [64], "checks": [8],
                                   "resolution": [48], "subdivisions": [1, 4, 16], "interpolation": ["perspective", "affine"]},
                          "scene": {"plane_size": 8.0, "repeats": 4.0},

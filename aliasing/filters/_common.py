@@ -183,7 +183,7 @@ def point_lookup(tex, u, v, mode, border, out):
 @njit(cache=True, inline="always")
 def texel_cell(u, v, w, h):
     """The cell of texel centres around (u, v) in a w x h level: its corner (i, j) = floor of the
-    texel coordinates (`texel_coordinate`), unwrapped, and the fractions (a, b) of the notes' formula."""
+    texel coordinates (`texel_coordinate`), unwrapped, and the fractions (a, b) of the bilinear formula."""
     x = texel_coordinate(u, w)
     y = texel_coordinate(v, h)
     fi = math.floor(x)
@@ -193,7 +193,7 @@ def texel_cell(u, v, w, h):
 
 @njit(cache=True, inline="always")
 def bilinear_setup(u, v, w, h, mode):
-    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the notes' formula at (u, v)
+    """Wrapped texel indices (i0, i1, j0, j1) and fractions (a, b) of the bilinear formula at (u, v)
     in a w x h level; computed once per lookup and shared by all channels."""
     i, j, a, b = texel_cell(u, v, w, h)
     return wrap_index(i, w, mode), wrap_index(i + 1, w, mode), wrap_index(j, h, mode), wrap_index(j + 1, h, mode), a, b
@@ -201,7 +201,7 @@ def bilinear_setup(u, v, w, h, mode):
 
 @njit(cache=True, inline="always")
 def bilinear_weights(a, b):
-    """The notes' four weights (1-a)(1-b), a(1-b), (1-a)b, ab of T[i,j], T[i+1,j], T[i,j+1], T[i+1,j+1]."""
+    """The bilinear formula's four weights (1-a)(1-b), a(1-b), (1-a)b, ab of T[i,j], T[i+1,j], T[i,j+1], T[i+1,j+1]."""
     return (1.0 - a) * (1.0 - b), a * (1.0 - b), (1.0 - a) * b, a * b
 
 
@@ -242,7 +242,7 @@ def bilinear_offsets(u, v, w, h, base, nc, mode):
 
 @njit(cache=True, inline="always")
 def bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, ch):
-    """Channel ch of the weighted four texels at `corner_offsets`: the notes' sum, same order."""
+    """Channel ch of the weighted four texels at `corner_offsets`: the bilinear sum, same order."""
     c = np.uint64(ch)
     return (w00 * np.float64(buf[o00 + c]) + w10 * np.float64(buf[o10 + c])
             + w01 * np.float64(buf[o01 + c]) + w11 * np.float64(buf[o11 + c]))

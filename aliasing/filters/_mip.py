@@ -19,7 +19,7 @@ __all__ = ["sample_mip", "shade_pixels_mip", "level_setup", "level_channel", "bi
 @njit(cache=True, inline="always")
 def level_setup(off, widths, heights, k, u, v, mode, weight):
     """The bilinear lookup at (u, v) in level k of a packed pyramid, once for all channels: (base,
-    w, i0, i1, j0, j1, w00, w10, w01, w11), the notes' weights times ``weight``
+    w, i0, i1, j0, j1, w00, w10, w01, w11), the bilinear weights times ``weight``
     (`level_channel` reads each channel)."""
     w = widths[k]
     i0, i1, j0, j1, a, b = bilinear_setup(u, v, w, heights[k], mode)
@@ -29,7 +29,7 @@ def level_setup(off, widths, heights, k, u, v, mode, weight):
 
 @njit(cache=True, inline="always")
 def level_channel(buf, base, w, nc, i0, i1, j0, j1, w00, w10, w01, w11, ch, border):
-    """Channel ch of a `level_setup` lookup, the notes' sum read by index (`texel_flat`; corner
+    """Channel ch of a `level_setup` lookup, the bilinear sum read by index (`texel_flat`; corner
     offsets once per lookup where no texel is the border). Returned rather than added into an
     array: a loop writing each pixel from these values straight into the image was measured 2x
     faster (mip_nearest, paired runs) than one whose inlined helper added into a scratch array."""
@@ -56,7 +56,7 @@ def bilinear_in_level(buf, off, widths, heights, nc, k, u, v, mode, border):
 @njit(cache=True, inline="always")
 def _rgb_in_level(buf, base, w, i0, i1, j0, j1, w00, w10, w01, w11):
     """The three channels of a `level_setup` lookup in an RGB level where no texel is the border:
-    the corner offsets once, then the notes' sum per channel (`bilinear_at`, the same sums as
+    the corner offsets once, then the bilinear sum per channel (`bilinear_at`, the same sums as
     `level_channel`'s). The MIP loops' RGB-into-RGB paths, written without a channel loop."""
     o00, o10, o01, o11 = corner_offsets(base, w, 3, i0, i1, j0, j1)
     return (bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 0), bilinear_at(buf, o00, o10, o01, o11, w00, w10, w01, w11, 1),
@@ -225,7 +225,7 @@ def _mip_block_rows(k0, k1, buf, off, widths, heights, uv_image, idx, lam, mode,
     `fast_wrap`'s (no border texel), per block of BLOCK pixels: (1) each pixel's uv and
     level(s) gathered into the block's arrays, (2) the texel offsets and weights, in a loop
     with no branch and no gather where the block reads one level (or pair), which LLVM makes
-    vector code of, (3) the texel reads and the notes' sums (`bilinear_at`, the same order). The
+    vector code of, (3) the texel reads and the bilinear sums (`bilinear_at`, the same order). The
     same values as `_mip_pixel_rows`: a level's sum alone where the blend's weight f is 0, else
     both levels' sums added."""
     q = off.shape[0] - 1

@@ -3,7 +3,7 @@
 Notes
 -----
 With texel centres at ((i + 0.5)/W, (j + 0.5)/H): x = u W - 0.5, i = floor(x), a = x - i, and
-likewise y = v H - 0.5, j, b. Then the notes' formula
+likewise y = v H - 0.5, j, b. Then the bilinear formula (docs/texture-mapping.md)
 
     T(u, v) = (1 - a)(1 - b) T[i, j] + a (1 - b) T[i+1, j] + (1 - a) b T[i, j+1] + a b T[i+1, j+1]
 
@@ -52,5 +52,5 @@ def sample(texture, uv, jacobian=None, *, options=None) -> np.ndarray:
 
 DESCRIPTOR = FilterDescriptor(
     "bilinear", sample, reads=frozenset(), storage="1", cost=1.0, texels=4.0, shade=shade_pixels, compile_group="footprint-free",
-    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (LINEAR); the notes' bilinear formula",
-    summary="GL LINEAR: the notes' bilinear formula", honours=())
+    compile_cost=3.0, citation="OpenGL 4.6 core, section 8.14.2 (LINEAR); docs/texture-mapping.md",
+    summary="GL LINEAR: the bilinear formula", honours=())

@@ -3,7 +3,7 @@
 Notes
 -----
 i = floor(u W), j = floor(v H), both wrapped by the texture's wrap mode; the footprint is ignored.
-This is "texture mapping is point sampling" of the notes' aliasing section.
+It reconstructs nothing and prefilters nothing: the aliasing case (Crow 1984).
 
 References
 ----------

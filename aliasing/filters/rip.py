@@ -1,4 +1,4 @@
-"""RIP-map filtering: each axis of the texture coarsened on its own (the notes' "RIP Maps").
+"""RIP-map filtering: each axis of the texture coarsened on its own (docs/texture-mapping.md, "MIP and RIP maps").
 
 Notes
 -----
@@ -15,7 +15,7 @@ the result blends the four neighbouring levels bilinearly sampled:
 
 A RIP map removes the over-blur of an isotropic MIP level only for axis-aligned anisotropy: when
 the footprint is rotated with respect to the texture axes (an in-plane rotation), the bounding box
-grows along both axes and RIP blurs like (or more than) trilinear. Storage is 4x the base level (the notes).
+grows along both axes and RIP blurs like (or more than) trilinear. Storage is 4x the base level (docs/texture-mapping.md).
 
 References
 ----------
@@ -147,7 +147,7 @@ def view(texture, uv, jacobian, options) -> FootprintShape:
 
 DESCRIPTOR = FilterDescriptor(
     "rip", sample, reads=frozenset({"footprint", "rip"}), storage="4", cost=4.0, diagnostics=("lod_u", "lod_v", "texels"),
-    shade=shade_pixels, compile_cost=5.0, citation="the texture-mapping notes, 'RIP Maps'; OpenGL 4.6 core, section 8.14.3 per axis",
+    shade=shade_pixels, compile_cost=5.0, citation="Heckbert 1986 (pyramid prefilters), reduced per axis; OpenGL 4.6 core, section 8.14.3 per axis",
     summary="RIP map: per-axis levels from the footprint's bounding box, four levels blended",
     maps=(("lod_u", "RIP λ_u", "viridis"), ("lod_v", "RIP λ_v", "viridis")), view=view,
     honours=("lod_bias", "min_lod", "max_lod", "derivatives", "linear_light"))

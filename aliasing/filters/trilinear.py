@@ -5,7 +5,7 @@ Notes
 rho = max(|J e_x|, |J e_y|) (or the ``lod_rule`` chosen), lambda = clamp(log2 rho + bias,
 min_lod, max_lod), then clamped to the coarsest level q = L - 1. For lambda <= 0 (magnification)
 the base level is sampled bilinearly; otherwise levels d1 = floor(lambda) and d2 = d1 + 1 (clamped
-to q) are each sampled bilinearly and blended with weight frac(lambda): the notes' "Using MIP Maps".
+to q) are each sampled bilinearly and blended with weight frac(lambda) (Williams 1983; docs/texture-mapping.md).
 
 References
 ----------

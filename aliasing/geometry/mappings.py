@@ -1,9 +1,9 @@
 """Procedural texture coordinates (cylinder, sphere, cube, plane) and proxy-object mappings.
 
-The notes' second half: "for some surfaces, the (u, v) texture coordinates can be generated
-procedurally", and for complex ones they are assigned on a proxy (cylinder, cube, sphere) and
-carried to the target "along the proxy's surface normal, along the target's surface normal, or
-along rays from a centre point or a centre line".
+For some surfaces the (u, v) texture coordinates are generated procedurally; for complex ones they
+are assigned on a proxy (cylinder, cube, sphere) and carried to the target along the proxy's
+surface normal, along the target's surface normal, or along rays from a centre point or a centre
+line (Bier and Sloan 1986; docs/texture-mapping.md).
 
 Seams: where (u, v) wraps (the cylinder's and sphere's u = 0 = 1 meridian, the sphere's poles, the
 cube's cut edges) the vertices are duplicated, one copy per side, so that no triangle straddles the
@@ -17,7 +17,7 @@ cylinder, the north pole for the sphere).
 
 References
 ----------
-.. [1] Texture-mapping notes, "Assigning Texture Coordinates", "Proxy Objects - Step 1 / Step 2".
+.. [1] E. Bier and K. Sloan, "Two-Part Texture Mappings", IEEE CG&A 6(9), 1986.
 """
 
 from __future__ import annotations
@@ -53,7 +53,7 @@ def _grid_triangles(n_cols: int, n_rows: int) -> np.ndarray:
 
 # -- procedural mappings ----------------------------------------------------------------------------
 def cylinder_uv(points, height: float = 1.0) -> np.ndarray:
-    """u = phi / 2 pi with phi = atan2(z, x) in [0, 2 pi), v = 1 - y / h (the notes: u in [0, 1] to
+    """u = phi / 2 pi with phi = atan2(z, x) in [0, 2 pi), v = 1 - y / h (u in [0, 1] to
     phi in [0, 2 pi], v in [0, 1] to y in [0, h]; v = 0 at the top)."""
     p = np.asarray(points, float)
     phi = np.mod(np.arctan2(p[:, 2], p[:, 0]), TWO_PI)
@@ -61,7 +61,7 @@ def cylinder_uv(points, height: float = 1.0) -> np.ndarray:
 
 
 def cylinder(n_around: int = 64, n_height: int = 8, radius: float = 1.0, height: float = 2.0) -> Mesh:
-    """The side of a cylinder (no caps, as the notes advise), y in [0, h], with procedural uv and
+    """The side of a cylinder (no caps: a cap's uv would pinch to its centre), y in [0, h], with procedural uv and
     a duplicated seam column (u = 0 and u = 1 at phi = 0)."""
     n_around, n_height = _count("cylinder n_around", n_around, 3), _count("cylinder n_height", n_height)
     k = np.arange(n_around + 1)

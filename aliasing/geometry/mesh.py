@@ -30,7 +30,7 @@ class Mesh:
     positions : (N, 3) float64
         Vertex positions in world units.
     uv : (N, 2) float64
-        Texture coordinates; u runs along texture columns, v along rows (``DESIGN.md``). Values
+        Texture coordinates; u runs along texture columns, v along rows (docs/texture-mapping.md). Values
         outside [0, 1] are wrapped by the texture's wrap mode.
     triangles : (M, 3) int64
         Vertex indices, either winding (nothing is back-face culled).

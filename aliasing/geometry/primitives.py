@@ -100,7 +100,7 @@ def checker_plane(
     N = -cos theta f + sin theta y (so N . (-f) = cos theta). A point C + s e_s + t e_t with
     s, t in [-size/2, size/2] has (u, v) = repeats / size * R(rotation) (s, t) + repeats / 2. At
     obliquity 0 and rotation 0, u grows to the right and v downwards, so the texture's row 0 is the
-    top of the image as in ``DESIGN.md``.
+    top of the image as in docs/texture-mapping.md.
     """
     size = _positive("checker_plane.size", size)
     repeats = _positive("checker_plane.repeats", repeats)

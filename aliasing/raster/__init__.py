@@ -3,7 +3,7 @@
 Pipeline per object: world to camera space, clip against the near plane and a guard band (camera
 space, before any division by z), project with x' = h x / z, y' = h y / z, then the compiled kernel
 (`aliasing.raster.kernel`) covers pixel centres with a top-left rule, depth-tests on z' and
-interpolates (u, v) perspective-correctly with the notes' formula; the exact Jacobian is kept as
+interpolates (u, v) perspective-correctly with the perspective-correct formula (docs/texture-mapping.md); the exact Jacobian is kept as
 per-triangle terms and the per-pixel depth (`JacobianTerms`), made per pixel where it is read.
 """
 

@@ -1,7 +1,7 @@
-"""The notes' perspective-correct barycentric formula and the exact UV Jacobian.
+"""The perspective-correct barycentric formula (docs/texture-mapping.md) and the exact UV Jacobian.
 
 Both are scalar functions compiled with numba so that the rasterizer kernel calls the very code
-that the tests check against the notes; neither is re-derived anywhere else.
+that the tests check against analytic oracles; neither is re-derived anywhere else.
 """
 
 from __future__ import annotations
@@ -18,8 +18,8 @@ def perspective_barycentrics(a0s, a1s, z0, z1, z2):
 
     Notes
     -----
-    With d = z0 z1 + z1 (z2 - z0) alpha'0 + z0 (z2 - z1) alpha'1 (the determinant of the notes'
-    2 x 2 system),
+    With d = z0 z1 + z1 (z2 - z0) alpha'0 + z0 (z2 - z1) alpha'1 (the determinant of the
+    2 x 2 system that inverts the forward map),
 
         alpha0 = z1 z2 alpha'0 / d,    alpha1 = z0 z2 alpha'1 / d,    alpha2 = 1 - alpha0 - alpha1,
 

@@ -2,7 +2,7 @@
 
 Read top to bottom: per triangle, (1) set up canonical edge functions and the top-left rule,
 (2) per row, find the exact span of pixel centres it covers, (3) compute screen barycentrics
-alpha', (4) perspective-correct them with the notes' formula, (5) depth test on z', (6) write uv,
+alpha', (4) perspective-correct them with the perspective-correct formula (docs/texture-mapping.md), (5) depth test on z', (6) write uv,
 the triangle, the depth z the exact Jacobian is made of and the barycentrics. Rows are split
 into bands run in parallel; a band owns its rows, so there is no race on the z-buffer. Where nothing is depth-tested (one surface: the
 plan knows) there is no z-buffer to write, and a span is written by a loop without branches,
@@ -226,7 +226,7 @@ def _raster_band(
                 a0s = e0 * inv_area
                 a1s = e1 * inv_area
                 a2s = 1.0 - a0s - a1s
-                # (4) world-space barycentrics alpha (notes' formula) and depth
+                # (4) world-space barycentrics alpha (the perspective-correct formula) and depth
                 if persp_t:
                     a0, a1 = perspective_barycentrics(a0s, a1s, za, zb, zc)
                 else:
@@ -289,7 +289,7 @@ def raster_kernel(
     sx, sy, z : (T, 3) pixel column, pixel row and camera-space depth per vertex
     uv : (T, 3, 2) texture coordinates per vertex
     perspective : perspective camera (else orthographic: screen barycentrics are world ones)
-    affine : interpolate uv with the screen barycentrics (the distortion the notes show)
+    affine : interpolate uv with the screen barycentrics (the affine distortion: straight texture lines bend where depth varies)
     want_z, want_extra : write ``zcam`` / ``bary_out`` (else they may be dummies); the Jacobian
         is made of z (`jacobian_terms`, `aliasing.raster.interpolate.uv_jacobian_at`)
     persp_auto : skip perspective correction for triangles of constant depth (it is the identity there)

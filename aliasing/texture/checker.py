@@ -1,6 +1,6 @@
 """Checkerboards: a texture of given size and check count, and the analytic c(u, v) it samples.
 
-The notes end with "DEBUG with checkerboard textures": a checkerboard has a known, exact continuous
+A checkerboard has a known, exact continuous
 form, which is what the ground-truth reference integrates.
 """
 

@@ -1,8 +1,8 @@
 """MIP and RIP pyramids: box-filtered reductions built lazily, with storage accounting.
 
-MIP (Williams 1983, the notes' "MIP Maps"): level k is the texture reduced by 2^k along both axes,
+MIP (Williams 1983): level k is the texture reduced by 2^k along both axes,
 down to 1 x 1; L = floor(log2 max(W, H)) + 1 levels, level sizes w_k = max(1, floor(W / 2^k)) and
-likewise h_k (OpenGL 4.6 section 8.14.3). RIP (the notes' "RIP Maps"): level (i, j) is reduced by
+likewise h_k (OpenGL 4.6 section 8.14.3). RIP (docs/texture-mapping.md, "MIP and RIP maps"): level (i, j) is reduced by
 2^i along u and 2^j along v, each axis on its own.
 
 Reduction: each coarse texel is the exact area average of the finer level over the coarse texel's
@@ -27,7 +27,7 @@ from aliasing.texture.colour_space import decode
 
 __all__ = ["MipPyramid", "RipPyramid", "mip_level_count", "reduce_axis", "MIP_STORAGE_LIMIT", "RIP_STORAGE_LIMIT"]
 
-#: Closed forms of the notes: 1 + 1/4 + 1/16 + ... = 4/3 and (4/3) (1 + 2 (1/2 + 1/4 + ...)) = 4.
+#: Closed forms (docs/texture-mapping.md): 1 + 1/4 + 1/16 + ... = 4/3 and (4/3) (1 + 2 (1/2 + 1/4 + ...)) = 4.
 MIP_STORAGE_LIMIT = 4.0 / 3.0
 RIP_STORAGE_LIMIT = 4.0
 

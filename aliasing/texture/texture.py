@@ -23,7 +23,7 @@ class Texture:
     ----------
     data : array (H, W) or (H, W, C), C in 1..4
         Texel values as stored, in the given ``encoding``; integer arrays are scaled from their full
-        range to [0, 1]. Row 0 is v = 0, column 0 is u = 0 (``DESIGN.md``).
+        range to [0, 1]. Row 0 is v = 0, column 0 is u = 0 (docs/texture-mapping.md).
     encoding : {"linear", "srgb"}
         How ``data`` is encoded. Filters work in linear light: ``linear`` holds the decoded texels
         (float32), decoded once here through colour-science.

@@ -88,7 +88,7 @@ def wrap_index(i, n, mode):
 def texel_coordinate(u, n):
     """Continuous texel coordinate x = u n - 0.5 whose integer values are texel centres.
 
-    Texel i has its centre at u = (i + 0.5) / n (``DESIGN.md``); bilinear interpolation takes
+    Texel i has its centre at u = (i + 0.5) / n (docs/texture-mapping.md); bilinear interpolation takes
     i = floor(x) and the fraction a = x - i.
     """
     return u * n - 0.5

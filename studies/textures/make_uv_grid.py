@@ -30,7 +30,7 @@ W, H, CHECK, CELL = 512, 384, 32, 128
 def uv_grid() -> np.ndarray:
     """The texture in linear light, (H, W, 3) float64."""
     j, i = np.mgrid[0:H, 0:W]
-    u, v = (i + 0.5) / W, (j + 0.5) / H  # texel centres (DESIGN.md)
+    u, v = (i + 0.5) / W, (j + 0.5) / H  # texel centres (docs/texture-mapping.md)
     light = ((i // CHECK) + (j // CHECK)) % 2 == 0
     hue = 0.8 * u
     value = 1.0 - 0.45 * v
