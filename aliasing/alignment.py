@@ -40,10 +40,8 @@ prefilter at all (point sampling: the most aliased) to more blur than any render
 those two brackets ourselves and take their differences from our bilinear frame, D_point and
 D_blur (same blur, same pixels). A renderer's frame differs from ours by its aliasing (at most
 about point's, whose samples land anywhere in the footprint) or its blur (at most about the
-over-blurred bracket's). Measured (48 x 48 frames of 30 scenes: the checker and four photographs,
-obliquities 0-89, rotations, distances; 26 methods: ours, gl:, oiio: with bicubic, mitsuba: spp1
-to spp64), every right frame stayed within 1.76x the larger bracket (gl:aniso4 on the text
-photograph at 85 degrees; mitsuba:spp1's noise 1.54x), so a factor of 2 with
+over-blurred bracket's). A factor of 2 over the larger bracket holds every right frame of every
+method measured (docs/benchmarks-log.md, "The alignment ceiling"), with
 
     ceiling = CEILING_FACTOR * max(D_point, D_blur) + FLOOR + contrast / 255,
 
@@ -172,10 +170,21 @@ def ceiling(brackets: dict, contrast: float | None) -> float:
 
 
 def _non_finite(img) -> Alignment | None:
+    """"non-finite" for a frame holding NaN or inf, or finite values past `limits.MAX_COLOUR`
+    (light of no scene, whose squares would overflow every metric); None for a frame of numbers."""
+    from aliasing.limits import MAX_COLOUR
+
     bad = ~np.isfinite(img).all(axis=2)
     n = int(bad.sum())
     if not n:
-        return None
+        with np.errstate(invalid="ignore"):
+            huge = (np.abs(img) > MAX_COLOUR).any(axis=2)
+        if not huge.any():
+            return None
+        r, c = (int(x) for x in np.argwhere(huge)[0])
+        return Alignment("non-finite", message=f"holds {int(huge.sum())} pixels beyond +-{MAX_COLOUR:g} (the first at column {c}, "
+                                              f"row {r}: {float(np.abs(img[r, c]).max()):g}): not linear light of any scene, no "
+                                              f"metric of such a frame means anything")
     r, c = (int(x) for x in np.argwhere(bad)[0])
     return Alignment("non-finite", message=f"holds NaN or inf in {n} of its {bad.size} pixels (the first at column {c}, row {r}): "
                                           f"every pixel must be finite, no metric of such a frame means anything (check the "

@@ -362,14 +362,6 @@ def score_frame(scene, frame, *, coverage=None, metrics=None, check: bool = True
     alignment = check_peer_frame(scene, frags, image, coverage, what, check=check)
     if alignment.verdict == "non-finite":  # (check=False: still refused, before any metric)
         raise AlignmentError(f"{what} {alignment.message}")
-    from aliasing.limits import MAX_COLOUR
-
-    huge = np.abs(image) > MAX_COLOUR  # (check=False too: its squares would overflow every metric)
-    if huge.any():
-        r, c = np.argwhere(huge.any(axis=-1))[0]
-        raise AlignmentError(f"{what} holds {int(huge.any(axis=-1).sum())} pixels beyond +-{MAX_COLOUR:g} (first at x={c}, y={r}: "
-                             f"{float(image[r, c][np.argmax(np.abs(image[r, c]))]):g}): not linear light of any scene; no metric of it "
-                             f"means anything")
     # the study's own measurement (aliasing.metrics.measure: the registry, the pixel sets, the
     # under-sampled rule), with each pixel's pattern cells taken from the texture of its object
     ids = frags.object_id

@@ -43,7 +43,13 @@ def _file_sha256(path: str, size: int, mtime_ns: int) -> str:
 
 
 def library_versions() -> dict:
-    """{distribution: version} of `LIBRARIES` and Python ("absent" for one not installed)."""
+    """{distribution: version} of `LIBRARIES` and Python ("absent" for one not installed); read
+    once per process (every row records them)."""
+    return dict(_library_versions())
+
+
+@lru_cache(maxsize=1)
+def _library_versions() -> dict:
     out = {"python": platform.python_version()}
     for dist in LIBRARIES:
         try:
